@@ -60,9 +60,39 @@ def pair_images(h: int, w: int):
     return (src * 255).round().astype(np.uint8), (dst * 255).round().astype(np.uint8)
 
 
+def vit_attention_kernel(h: int, w: int, reps: int = 3) -> dict:
+    """The ViT-S/8 global attention alone, as the model calls it, for two images of h x w.
+
+    Times ``scaled_dot_product_attention`` on q, k, v in the model's strided layout ([2, 6, N, 64],
+    N = 1 + (h/8)(w/8)) in fp32 and bf16, and the matmul peaks in the same process, so the ratio is
+    not skewed by a machine whose speed drifts. Returns per-layer seconds x 12 layers.
+    """
+    import torch
+    import torch.nn.functional as F
+    from torch.utils.flop_counter import sdpa_flop_count
+
+    n, heads, d, layers = 1 + (h // 8) * (w // 8), 6, 64, 12
+    out: dict = {"tokens": n, "fp32_matmul_gflops": matmul_peak("float32"), "bf16_matmul_gflops": matmul_peak("bfloat16")}
+    for dt in (torch.float32, torch.bfloat16):
+        qkv = torch.randn(2, n, 3, heads, d).to(dt)  # [B, N, 3, h, d], as Attention.split_qkv
+        q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each [B, h, N, d], strided
+        F.scaled_dot_product_attention(q, k, v)
+        best = math.inf
+        for _ in range(reps):
+            t = time.perf_counter()
+            F.scaled_dot_product_attention(q, k, v)
+            best = min(best, time.perf_counter() - t)
+        out[f"{str(dt)[6:]}_s"] = layers * best
+    out["gflop"] = layers * sdpa_flop_count(q.shape, k.shape, v.shape) / 1e9
+    return out
+
+
 def child(kind: str, h: int, w: int, repeats: int, bf16: bool) -> dict:
     """Run one measurement in this process and return figures."""
     import torch
+
+    if kind == "attention":
+        return {"kind": kind, "size": f"{h}x{w}", **vit_attention_kernel(h, w)}
     from torch.utils.flop_counter import FlopCounterMode, sdpa_flop_count
 
     from doduo.io import normalize, to_batch
@@ -111,6 +141,8 @@ def child(kind: str, h: int, w: int, repeats: int, bf16: bool) -> dict:
                 with FlopCounterMode(display=False, custom_mapping=cpu_sdpa) as fc:
                     model.flow(src, dst)
                 out["gflop"] = fc.get_total_flops() / 1e9
+    # the peak this figure is compared with, measured right after it (a shared host's speed drifts)
+    out["matmul_gflops"] = matmul_peak("bfloat16" if bf16 else "float32")
     out.update(min_s=min(times), median_s=statistics.median(times),
                peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, model_rss_mb=rss0)
     return out
@@ -133,6 +165,47 @@ def bf16_accuracy(model_name: str, size=(480, 720)) -> dict:
             "within_1px": float((d < 1).float().mean()), "median_diff_px": float(d.median()), "bf16_s": time.perf_counter() - t}
 
 
+def candidate_sensitivity(model_name: str = "doduo", size=(480, 720), noise=(1e-4, 1e-3, 2.0 ** -8)) -> dict:
+    """How far the flow moves when the semantic tokens move: the bound on any bf16 prior.
+
+    On the Motorcycle pair at ``size``: (1) the relative RMS difference between bf16-autocast and
+    fp32 tokens; (2) the share of pixels within 1 px / 0.5 px of the fp32 flow when the fp32
+    tokens get Gaussian noise of relative RMS ``eps`` (2^-8 is bf16's unit round-off), with the
+    flow network itself in fp32. Only the candidate sets change, so this isolates the semantic mask.
+    """
+    import torch
+    from skimage import data
+
+    import doduo
+    from doduo.io import normalize, to_pair
+
+    left, right, _ = data.stereo_motorcycle()
+    model = doduo.load(model_name, resolution=size)
+    net = model.net
+    a, b = to_pair(left, right)
+    x = normalize(torch.cat([model._resize(a, size), model._resize(b, size)], 0))  # [2, 3, H, W]
+    with torch.no_grad():
+        sem = net.semantic(x)  # [2, h*w, C']
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            sem_bf16 = net.semantic(x).float()
+        ref = net(x[:1], x[1:], sem[:1], sem[1:]).flow  # [1, 2, H, W]
+
+        def rel(t: torch.Tensor) -> float:
+            return float((t - sem).pow(2).mean().sqrt() / sem.pow(2).mean().sqrt())
+
+        def agreement(tokens: torch.Tensor) -> dict:
+            d = (net(x[:1], x[1:], tokens[:1], tokens[1:]).flow - ref).norm(dim=1)
+            return {"within_1px": float((d < 1).float().mean()), "within_0.5px": float((d < 0.5).float().mean())}
+
+        out = {"model": model_name, "size": f"{size[0]}x{size[1]}",
+               "bf16_tokens": {"relative_rms": rel(sem_bf16), **agreement(sem_bf16)}, "noise": []}
+        g = torch.Generator().manual_seed(0)
+        for eps in noise:
+            noisy = sem + eps * sem.pow(2).mean().sqrt() * torch.randn(sem.shape, generator=g)
+            out["noise"].append({"relative_rms": rel(noisy), **agreement(noisy)})
+    return out
+
+
 def spawn(kind: str, h: int, w: int, repeats: int, bf16: bool = False, timeout: float = 1800) -> dict:
     cmd = [sys.executable, __file__, "--child", kind, str(h), str(w), str(repeats), str(int(bf16))]
     try:
@@ -142,6 +215,19 @@ def spawn(kind: str, h: int, w: int, repeats: int, bf16: bool = False, timeout: 
     if res.returncode != 0:
         return {"kind": kind, "size": f"{h}x{w}", "error": (res.stderr.strip().splitlines() or ["?"])[-1]}
     return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def attention_bounds(att: dict, fast: dict) -> dict:
+    """What the attention kernel alone allows: the whole pair's best time if everything except the
+    ViT attention ran at the matmul peak, the fp32 efficiency that implies, and the bf16 speed-up
+    ceiling (bf16 attention + everything else at the bf16 peak, against the measured fp32 time)."""
+    if "fp32_s" not in att or "gflop" not in fast:
+        return att
+    rest = fast["gflop"] - att["gflop"]  # GFLOP outside the ViT attention
+    fp32_floor = att["fp32_s"] + rest / att["fp32_matmul_gflops"]
+    bf16_floor = att["bfloat16_s"] + rest / att["bf16_matmul_gflops"]
+    return {**att, "fp32_floor_s": fp32_floor, "fp32_max_efficiency": fast["gflop"] / fp32_floor / att["fp32_matmul_gflops"],
+            "bf16_floor_s": bf16_floor, "bf16_max_speedup": fast["min_s"] / bf16_floor}
 
 
 def flow_agreement(a_path: str, b_path: str) -> dict:
@@ -181,12 +267,12 @@ def main() -> None:
         h, w = (int(v) for v in size.split("x"))
         reps = 1 if h * w > 600_000 else args.repeats
         fast = spawn("fast", h, w, reps)
-        fast["fp32_efficiency"] = fast.get("gflop", 0) / fast["min_s"] / machine["fp32_matmul_gflops"] if "min_s" in fast else None
+        fast["fp32_efficiency"] = fast.get("gflop", 0) / fast["min_s"] / fast["matmul_gflops"] if "min_s" in fast else None
         bf = spawn("fast", h, w, reps, bf16=True)
-        row = {"size": size, "fp32": fast, "bf16": bf}
+        row = {"size": size, "fp32": fast, "bf16": bf, "attention_kernel": attention_bounds(spawn("attention", h, w, 0), fast)}
         if "flow_path" in fast and "flow_path" in bf:
             row["bf16_vs_fp32"] = flow_agreement(fast["flow_path"], bf["flow_path"])
-            bf["bf16_efficiency"] = fast.get("gflop", 0) / bf["min_s"] / machine["bf16_matmul_gflops"]
+            bf["bf16_efficiency"] = fast.get("gflop", 0) / bf["min_s"] / bf["matmul_gflops"]
         if (h // 8) * (w // 8) <= args.dense_max_cells:
             dense = spawn("dense", h, w, 1)
             row["dense"] = dense
@@ -195,13 +281,18 @@ def main() -> None:
         rows.append(row)
         print(json.dumps(row), flush=True)
     reuse = spawn("reuse", 256, 256, 1)
+    try:
+        sensitivity = candidate_sensitivity()
+    except Exception as exc:  # the default weights or the pair are missing
+        sensitivity = {"error": str(exc)}
     accuracy = []
     for name in args.accuracy_models:
         try:
             accuracy.append(bf16_accuracy(name))
         except Exception as exc:  # a model whose weights are missing here
             accuracy.append({"model": name, "error": str(exc)})
-    report = {"machine": machine, "rows": rows, "reuse_256x256_32_frames": reuse, "bf16_accuracy": accuracy}
+    report = {"machine": machine, "rows": rows, "reuse_256x256_32_frames": reuse, "bf16_accuracy": accuracy,
+              "candidate_sensitivity": sensitivity}
     for p in HERE.glob(".flow_*.pt"):
         p.unlink()
     if args.out:
@@ -228,6 +319,15 @@ def render_markdown(r: dict) -> str:
             f"{agree.get('within_1px', float('nan')):.2%} / {agree.get('within_0.5px', float('nan')):.2%} | "
             f"{s(d, 'min_s') if d else 'skipped'} | {s(d, 'peak_rss_mb', '{:.0f} MB') if d else '–'} | "
             f"{fd.get('max_abs_px', float('nan')):.1e} px |")
+    lines += ["", "ViT attention kernel alone (same process, its own matmul peaks) and the ceilings it sets:", "",
+              "| size | tokens | attention GFLOP | fp32 s (GFLOP/s) | bf16 s (GFLOP/s) | best fp32 s/pair | max fp32 eff. | max bf16 speed-up |",
+              "|---|---|---|---|---|---|---|---|"]
+    for row in r["rows"]:
+        a = row.get("attention_kernel", {})
+        if "fp32_floor_s" in a:
+            lines.append(f"| {row['size']} | {a['tokens']} | {a['gflop']:.0f} | {a['fp32_s']:.2f} ({a['gflop'] / a['fp32_s']:.0f}) | "
+                         f"{a['bfloat16_s']:.2f} ({a['gflop'] / a['bfloat16_s']:.0f}) | {a['fp32_floor_s']:.2f} | "
+                         f"{a['fp32_max_efficiency']:.0%} | {a['bf16_max_speedup']:.1f}x |")
     u = r["reuse_256x256_32_frames"]
     if "min_s" in u:
         lines += ["", f"Reuse path, 256x256, one query frame vs 32 targets: {u['min_s']:.1f} s via `match_frames` vs "
@@ -237,6 +337,14 @@ def render_markdown(r: dict) -> str:
         lines += ["", "bf16 vs fp32 on a real pair (Middlebury Motorcycle at " + acc[0]["size"] + "):", "",
                   "| model | within 1 px | within 0.5 px | median difference |", "|---|---|---|---|"]
         lines += [f"| {a['model']} | {a['within_1px']:.2%} | {a['within_0.5px']:.2%} | {a['median_diff_px']:.3f} px |" for a in acc]
+    c = r.get("candidate_sensitivity", {})
+    if "bf16_tokens" in c:
+        lines += ["", f"Candidate-set sensitivity ({c['model']}, Motorcycle at {c['size']}, flow network fp32):", "",
+                  "| semantic tokens | relative RMS change | within 1 px | within 0.5 px |", "|---|---|---|---|",
+                  (f"| bf16 autocast | {c['bf16_tokens']['relative_rms']:.2e} | {c['bf16_tokens']['within_1px']:.2%} | "
+                   f"{c['bf16_tokens']['within_0.5px']:.2%} |")]
+        lines += [f"| fp32 + Gaussian noise | {n['relative_rms']:.2e} | {n['within_1px']:.2%} | {n['within_0.5px']:.2%} |"
+                  for n in c["noise"]]
     return "\n".join(lines)
 
 

@@ -3,7 +3,8 @@
 Layout and semantics follow the official UniMatch/Doduo transformer: 6 blocks of
 [self-attention (no FFN), cross-attention + FFN]; single head, d = 128; windows shifted by half
 a window every other block with a -100 mask across the wrapped regions. Attention runs through
-``scaled_dot_product_attention``.
+``scaled_dot_product_attention``; tokens are kept in window-major order (:func:`window_order`) so
+windows are views, not copies, and the grid is permuted once per change of window layout.
 """
 from __future__ import annotations
 
@@ -19,14 +20,6 @@ def split_windows(x: torch.Tensor, splits: int) -> torch.Tensor:
     return x.reshape(b * splits * splits, h // splits, w // splits, c)
 
 
-def merge_windows(x: torch.Tensor, splits: int) -> torch.Tensor:
-    """Inverse of :func:`split_windows`: [B*s*s, H/s, W/s, C] -> [B, H, W, C]."""
-    bn, hs, ws, c = x.shape
-    b = bn // (splits * splits)
-    x = x.view(b, splits, splits, hs, ws, c).permute(0, 1, 3, 2, 4, 5)
-    return x.reshape(b, splits * hs, splits * ws, c)
-
-
 def shifted_window_mask(h: int, w: int, splits: int, device=None, dtype=torch.float32) -> torch.Tensor:
     """Additive mask [s*s, (h/s)*(w/s), (h/s)*(w/s)]: -100 between tokens of different wrapped regions."""
     wh, ww = h // splits, w // splits
@@ -37,27 +30,33 @@ def shifted_window_mask(h: int, w: int, splits: int, device=None, dtype=torch.fl
         for ws in (slice(0, -ww), slice(-ww, -sw), slice(-sw, None)):
             region[:, hs, ws, :] = cnt
             cnt += 1
-    win = split_windows(region, splits).view(-1, wh * ww)  # [s*s, wh*ww]
-    diff = win[:, None, :] - win[:, :, None]  # [s*s, N, N]
-    return torch.where(diff != 0, -100.0, 0.0).to(dtype)
+    win = split_windows(region, splits).view(-1, wh * ww)  # [s*s, N]
+    return (win[:, None, :] != win[:, :, None]).to(dtype) * -100.0  # [s*s, N, N]
 
 
-def window_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, h: int, w: int, splits: int,
-                     shift: bool, mask: torch.Tensor | None) -> torch.Tensor:
-    """Single-head attention inside split windows. q, k, v: [B, H*W, C] -> [B, H*W, C]."""
-    b, _, c = q.shape
-    q, k, v = (t.view(b, h, w, c) for t in (q, k, v))
-    sh, sw = (h // splits) // 2, (w // splits) // 2
+def window_order(h: int, w: int, splits: int, shift: bool, device=None) -> torch.Tensor:
+    """Token permutation into window-major order: ``x[:, order]`` lays [B, h*w, C] tokens out as
+    [B, s*s windows, (h/s)*(w/s), C] (windows of the grid rolled by minus half a window when
+    ``shift``), the layout in which split-window attention is a plain batched attention.
+
+    Every other operation of the transformer acts on each token alone, so the transformer can run
+    in this layout and permute only when the window grid changes (see :class:`FeatureTransformer`).
+    """
+    idx = torch.arange(h * w, device=device).view(1, h, w, 1)  # natural (row-major) token index
     if shift:
-        q, k, v = (torch.roll(t, shifts=(-sh, -sw), dims=(1, 2)) for t in (q, k, v))
-    n = (h // splits) * (w // splits)
-    q, k, v = (split_windows(t, splits).reshape(b, splits * splits, n, c) for t in (q, k, v))  # [B, s*s, N, C]
-    attn_mask = mask.to(q.dtype)[None] if shift else None  # [1, s*s, N, N], broadcast over the batch
+        idx = torch.roll(idx, shifts=(-((h // splits) // 2), -((w // splits) // 2)), dims=(1, 2))
+    return split_windows(idx, splits).reshape(-1)  # [h*w]
+
+
+def window_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, splits: int,
+                     mask: torch.Tensor | None) -> torch.Tensor:
+    """Single-head attention inside windows. q, k, v: [B, h*w, C] in window-major order (see
+    :func:`window_order`); ``mask``: additive [s*s, N, N] or None. Returns [B, h*w, C], same order."""
+    b, hw, c = q.shape
+    q, k, v = (t.view(b, splits * splits, hw // (splits * splits), c) for t in (q, k, v))  # [B, s*s, N, C]
+    attn_mask = None if mask is None else mask.to(q.dtype)[None]  # [1, s*s, N, N], broadcast over the batch
     out = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask)  # [B, s*s, N, C]
-    out = merge_windows(out.view(-1, h // splits, w // splits, c), splits)  # [B, H, W, C]
-    if shift:
-        out = torch.roll(out, shifts=(sh, sw), dims=(1, 2))
-    return out.reshape(b, h * w, c)
+    return out.view(b, hw, c)
 
 
 class TransformerLayer(nn.Module):
@@ -76,10 +75,9 @@ class TransformerLayer(nn.Module):
             self.mlp = nn.Sequential(nn.Linear(d, d * expansion, bias=False), nn.GELU(), nn.Linear(d * expansion, d_model, bias=False))
             self.norm2 = nn.LayerNorm(d_model)
 
-    def forward(self, source: torch.Tensor, target: torch.Tensor, h: int, w: int, splits: int,
-                shift: bool, mask: torch.Tensor | None) -> torch.Tensor:
-        """source, target: [B, H*W, C] -> [B, H*W, C]."""
-        msg = window_attention(self.q_proj(source), self.k_proj(target), self.v_proj(target), h, w, splits, shift, mask)
+    def forward(self, source: torch.Tensor, target: torch.Tensor, splits: int, mask: torch.Tensor | None) -> torch.Tensor:
+        """source, target: [B, H*W, C] in window-major order -> [B, H*W, C], same order."""
+        msg = window_attention(self.q_proj(source), self.k_proj(target), self.v_proj(target), splits, mask)
         msg = self.norm1(self.merge(msg))  # [B, H*W, C]
         if self.ffn:
             msg = self.norm2(self.mlp(torch.cat([source, msg], dim=-1)))  # [B, H*W, C]
@@ -94,9 +92,9 @@ class TransformerBlock(nn.Module):
         self.self_attn = TransformerLayer(d_model, ffn=False)
         self.cross_attn_ffn = TransformerLayer(d_model, ffn=True)
 
-    def forward(self, source, target, h, w, splits, shift, mask):
-        source = self.self_attn(source, source, h, w, splits, shift, mask)
-        return self.cross_attn_ffn(source, target, h, w, splits, shift, mask)
+    def forward(self, source, target, splits, mask):
+        source = self.self_attn(source, source, splits, mask)
+        return self.cross_attn_ffn(source, target, splits, mask)
 
 
 class FeatureTransformer(nn.Module):
@@ -113,10 +111,20 @@ class FeatureTransformer(nn.Module):
         if h % s or w % s:
             raise ValueError(f"feature grid {h}x{w} must be divisible by {s}: image H and W must be multiples of {8 * s}")
         mask = shifted_window_mask(h, w, s, device=f0.device, dtype=f0.dtype) if s > 1 else None
-        x0 = torch.cat([f0, f1], 0).flatten(2).transpose(1, 2)  # [2B, h*w, C]
-        x1 = torch.cat(x0.chunk(2, 0)[::-1], 0)  # [2B, h*w, C] (partner of each)
+        x = torch.cat([f0, f1], 0).flatten(2).transpose(1, 2)  # [2B, h*w, C], natural order
+        # Blocks alternate plain and shifted windows; tokens stay in the current block's
+        # window-major order and are permuted only when the window grid changes.
+        orders = {shift: window_order(h, w, s, shift, f0.device) for shift in (False, True)}
+        inverse = {shift: torch.argsort(order) for shift, order in orders.items()}
+        current = False if s == 1 else None  # layout of x: None = natural, else the shift flag
         for i, layer in enumerate(self.layers):
-            x0 = layer(x0, x1, h, w, s, shift=(s > 1 and i % 2 == 1), mask=mask)
-            x1 = torch.cat(x0.chunk(2, 0)[::-1], 0)
-        out = x0.transpose(1, 2).reshape(2 * b, c, h, w)  # [2B, C, h, w]
+            shift = s > 1 and i % 2 == 1
+            if shift != current:
+                x = x[:, orders[shift] if current is None else inverse[current][orders[shift]]]  # this block's order
+                current = shift
+            partner = torch.cat(x.chunk(2, 0)[::-1], 0)  # [2B, h*w, C]: the other image of each pair
+            x = layer(x, partner, s, mask if shift else None)
+        if s > 1:
+            x = x[:, inverse[current]]  # [2B, h*w, C], natural order
+        out = x.transpose(1, 2).reshape(2 * b, c, h, w)  # [2B, C, h, w]
         return out[:b], out[b:]
