@@ -117,20 +117,22 @@ def child(kind: str, h: int, w: int, repeats: int, bf16: bool) -> dict:
         def run():
             return list(model.match_frames(src, frames, pts))
 
-        def run_pairs():
-            return [model.flow(src, f) for f in frames]
+        def run_pairs():  # the same sparse query path, without reuse
+            return [model.match(src, f, pts) for f in frames]
     else:
         run = lambda: model.flow(src, dst)  # noqa: E731
-    times = []
+    times, pair_times = [], []
     with torch.no_grad():
         for _ in range(repeats):
             t = time.perf_counter()
             result = run()
             times.append(time.perf_counter() - t)
+            if kind == "reuse":  # interleaved with the reuse runs, so drift hits both alike
+                t = time.perf_counter()
+                run_pairs()
+                pair_times.append(time.perf_counter() - t)
         if kind == "reuse":
-            t = time.perf_counter()
-            run_pairs()
-            out["independent_s"] = time.perf_counter() - t
+            out["independent_s"] = min(pair_times)
         if kind in ("fast", "dense") and repeats:
             out["flow_path"] = str(HERE / f".flow_{kind}_{h}x{w}_{int(bf16)}.pt")
             torch.save(result, out["flow_path"])
@@ -221,10 +223,10 @@ def attention_bounds(att: dict, fast: dict) -> dict:
     """What the attention kernel alone allows: the whole pair's best time if everything except the
     ViT attention ran at the matmul peak, the fp32 efficiency that implies, and the bf16 speed-up
     ceiling (bf16 attention + everything else at the bf16 peak, against the measured fp32 time)."""
-    if "fp32_s" not in att or "gflop" not in fast:
+    if "float32_s" not in att or "gflop" not in fast:
         return att
     rest = fast["gflop"] - att["gflop"]  # GFLOP outside the ViT attention
-    fp32_floor = att["fp32_s"] + rest / att["fp32_matmul_gflops"]
+    fp32_floor = att["float32_s"] + rest / att["fp32_matmul_gflops"]
     bf16_floor = att["bfloat16_s"] + rest / att["bf16_matmul_gflops"]
     return {**att, "fp32_floor_s": fp32_floor, "fp32_max_efficiency": fast["gflop"] / fp32_floor / att["fp32_matmul_gflops"],
             "bf16_floor_s": bf16_floor, "bf16_max_speedup": fast["min_s"] / bf16_floor}
@@ -233,7 +235,7 @@ def attention_bounds(att: dict, fast: dict) -> dict:
 def flow_agreement(a_path: str, b_path: str) -> dict:
     import torch
 
-    a, b = torch.load(a_path), torch.load(b_path)
+    a, b = torch.load(a_path, weights_only=True), torch.load(b_path, weights_only=True)
     d = (a - b).norm(dim=1)  # [B, H, W] end-point difference
     return {"max_abs_px": float((a - b).abs().max()), "within_0.5px": float((d < 0.5).float().mean()),
             "within_1px": float((d < 1).float().mean())}
@@ -247,8 +249,15 @@ def main() -> None:
     ap.add_argument("--accuracy-models", nargs="*", default=["doduo", "dinov2-softargmax"],
                     help="real models whose bf16 flow is compared with fp32 on the Motorcycle pair")
     ap.add_argument("--out", default=None, help="write all figures as JSON here")
+    ap.add_argument("--render", metavar="JSON", help="print the tables of a saved report (derived figures recomputed)")
     ap.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.render:
+        report = json.loads(Path(args.render).read_text())
+        for row in report["rows"]:
+            row["attention_kernel"] = attention_bounds(row.get("attention_kernel", {}), row["fp32"])
+        print(render_markdown(report))
+        return
     if args.child:
         kind, h, w, reps, bf = args.child
         print(json.dumps(child(kind, int(h), int(w), int(reps), bool(int(bf)))))
@@ -280,7 +289,7 @@ def main() -> None:
                 row["fast_vs_dense"] = flow_agreement(fast["flow_path"], dense["flow_path"])
         rows.append(row)
         print(json.dumps(row), flush=True)
-    reuse = spawn("reuse", 256, 256, 1)
+    reuse = spawn("reuse", 256, 256, args.repeats)
     try:
         sensitivity = candidate_sensitivity()
     except Exception as exc:  # the default weights or the pair are missing
@@ -325,13 +334,13 @@ def render_markdown(r: dict) -> str:
     for row in r["rows"]:
         a = row.get("attention_kernel", {})
         if "fp32_floor_s" in a:
-            lines.append(f"| {row['size']} | {a['tokens']} | {a['gflop']:.0f} | {a['fp32_s']:.2f} ({a['gflop'] / a['fp32_s']:.0f}) | "
+            lines.append(f"| {row['size']} | {a['tokens']} | {a['gflop']:.0f} | {a['float32_s']:.2f} ({a['gflop'] / a['float32_s']:.0f}) | "
                          f"{a['bfloat16_s']:.2f} ({a['gflop'] / a['bfloat16_s']:.0f}) | {a['fp32_floor_s']:.2f} | "
                          f"{a['fp32_max_efficiency']:.0%} | {a['bf16_max_speedup']:.1f}x |")
     u = r["reuse_256x256_32_frames"]
     if "min_s" in u:
         lines += ["", f"Reuse path, 256x256, one query frame vs 32 targets: {u['min_s']:.1f} s via `match_frames` vs "
-                      f"{u['independent_s']:.1f} s for 32 independent `flow()` pairs ({u['min_s'] / u['independent_s']:.0%})."]
+                      f"{u['independent_s']:.1f} s for 32 independent `match()` pairs ({u['min_s'] / u['independent_s']:.0%})."]
     acc = [a for a in r.get("bf16_accuracy", []) if "within_1px" in a]
     if acc:
         lines += ["", "bf16 vs fp32 on a real pair (Middlebury Motorcycle at " + acc[0]["size"] + "):", "",
