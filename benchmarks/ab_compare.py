@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -61,6 +62,8 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=2, help="timed runs per subprocess (after one warm-up)")
     args = ap.parse_args()
     import torch
+
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))  # a killed run still removes its worktree
 
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "base"

@@ -5,13 +5,6 @@ import torch
 from torch import nn
 
 
-def instance_norm(channels: int) -> nn.GroupNorm:
-    """Instance norm without affine parameters (the official ``nn.InstanceNorm2d(channels)``), as a
-    GroupNorm with one group per channel: the same normalisation (biased variance, eps 1e-5, no
-    running statistics, no state-dict entries) through a faster CPU kernel."""
-    return nn.GroupNorm(channels, channels, eps=1e-5, affine=False)
-
-
 class ResidualBlock(nn.Module):
     """3x3 conv -> IN -> ReLU -> 3x3 conv -> IN -> ReLU, plus (projected) shortcut, ReLU."""
 
@@ -19,12 +12,12 @@ class ResidualBlock(nn.Module):
         super().__init__()
         self.conv1 = nn.Conv2d(in_planes, planes, 3, stride=stride, padding=1, bias=False)
         self.conv2 = nn.Conv2d(planes, planes, 3, padding=1, bias=False)
-        self.norm1 = instance_norm(planes)
-        self.norm2 = instance_norm(planes)
+        self.norm1 = nn.InstanceNorm2d(planes)
+        self.norm2 = nn.InstanceNorm2d(planes)
         self.relu = nn.ReLU(inplace=True)
         self.downsample = None
         if stride != 1 or in_planes != planes:
-            self.downsample = nn.Sequential(nn.Conv2d(in_planes, planes, 1, stride=stride), instance_norm(planes))
+            self.downsample = nn.Sequential(nn.Conv2d(in_planes, planes, 1, stride=stride), nn.InstanceNorm2d(planes))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         y = self.relu(self.norm1(self.conv1(x)))
@@ -40,7 +33,7 @@ class CNNEncoder(nn.Module):
     def __init__(self, output_dim: int = 128, dims: tuple[int, int, int] = (64, 96, 128)):
         super().__init__()
         self.conv1 = nn.Conv2d(3, dims[0], 7, stride=2, padding=3, bias=False)  # 1/2
-        self.norm1 = instance_norm(dims[0])
+        self.norm1 = nn.InstanceNorm2d(dims[0])
         self.relu1 = nn.ReLU(inplace=True)
         self.layer1 = nn.Sequential(ResidualBlock(dims[0], dims[0], 1), ResidualBlock(dims[0], dims[0], 1))  # 1/2
         self.layer2 = nn.Sequential(ResidualBlock(dims[0], dims[1], 2), ResidualBlock(dims[1], dims[1], 1))  # 1/4
