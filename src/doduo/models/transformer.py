@@ -31,7 +31,7 @@ def shifted_window_mask(h: int, w: int, splits: int, device=None, dtype=torch.fl
             region[:, hs, ws, :] = cnt
             cnt += 1
     win = split_windows(region, splits).view(-1, wh * ww)  # [s*s, N]
-    return (win[:, None, :] != win[:, :, None]).to(dtype) * -100.0  # [s*s, N, N]
+    return (win[:, None, :] != win[:, :, None]).to(dtype).mul_(-100.0)  # [s*s, N, N], one float buffer
 
 
 def window_order(h: int, w: int, splits: int, shift: bool, device=None) -> torch.Tensor:
