@@ -60,30 +60,40 @@ def pair_images(h: int, w: int):
     return (src * 255).round().astype(np.uint8), (dst * 255).round().astype(np.uint8)
 
 
-def vit_attention_kernel(h: int, w: int, reps: int = 3) -> dict:
+def vit_attention_kernel(h: int, w: int, rounds: int = 3) -> dict:
     """The ViT-S/8 global attention alone, as the model calls it, for two images of h x w.
 
-    Times ``scaled_dot_product_attention`` on q, k, v in the model's strided layout ([2, 6, N, 64],
-    N = 1 + (h/8)(w/8)) in fp32 and bf16, and the matmul peaks in the same process, so the ratio is
-    not skewed by a machine whose speed drifts. Returns per-layer seconds x 12 layers.
+    Times one ``scaled_dot_product_attention`` layer on q, k, v in the model's strided layout
+    ([2, 6, N, 64], N = 1 + (h/8)(w/8)), fp32 and bf16, each right after a matmul-peak
+    measurement of its dtype, ``rounds`` times. The host's speed drifts, so what is kept is the
+    median of the back-to-back ratios: the kernel's throughput as a share of the matmul peak
+    (``fp32_of_peak``, ``bf16_of_peak``) and the bf16 / fp32 peak ratio.
     """
     import torch
     import torch.nn.functional as F
     from torch.utils.flop_counter import sdpa_flop_count
 
     n, heads, d, layers = 1 + (h // 8) * (w // 8), 6, 64, 12
-    out: dict = {"tokens": n, "fp32_matmul_gflops": matmul_peak("float32"), "bf16_matmul_gflops": matmul_peak("bfloat16")}
+    out: dict = {"tokens": n}
+    peaks: dict[str, list[float]] = {}
     for dt in (torch.float32, torch.bfloat16):
+        name = str(dt)[6:]
         qkv = torch.randn(2, n, 3, heads, d).to(dt)  # [B, N, 3, h, d], as Attention.split_qkv
         q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each [B, h, N, d], strided
-        F.scaled_dot_product_attention(q, k, v)
-        best = math.inf
-        for _ in range(reps):
+        flop = sdpa_flop_count(q.shape, k.shape, v.shape) / 1e9  # GFLOP of one layer
+        F.scaled_dot_product_attention(q, k, v)  # warm-up
+        times, ratios, peaks[name] = [], [], []
+        for _ in range(rounds):
+            peaks[name].append(matmul_peak(name, reps=3))
             t = time.perf_counter()
             F.scaled_dot_product_attention(q, k, v)
-            best = min(best, time.perf_counter() - t)
-        out[f"{str(dt)[6:]}_s"] = layers * best
-    out["gflop"] = layers * sdpa_flop_count(q.shape, k.shape, v.shape) / 1e9
+            times.append(time.perf_counter() - t)
+            ratios.append(flop / times[-1] / peaks[name][-1])
+        out[f"{name}_s"] = layers * min(times)
+        out[f"{name}_matmul_gflops"] = statistics.median(peaks[name])
+        out[f"{name}_of_peak"] = statistics.median(ratios)
+        out["gflop"] = layers * flop
+    out["bf16_over_fp32_peak"] = statistics.median(b / a for a, b in zip(peaks["float32"], peaks["bfloat16"]))
     return out
 
 
@@ -220,16 +230,20 @@ def spawn(kind: str, h: int, w: int, repeats: int, bf16: bool = False, timeout: 
 
 
 def attention_bounds(att: dict, fast: dict) -> dict:
-    """What the attention kernel alone allows: the whole pair's best time if everything except the
-    ViT attention ran at the matmul peak, the fp32 efficiency that implies, and the bf16 speed-up
-    ceiling (bf16 attention + everything else at the bf16 peak, against the measured fp32 time)."""
-    if "float32_s" not in att or "gflop" not in fast:
+    """Ceilings the attention kernel sets, from ratios only (robust to a drifting host).
+
+    ``fp32_max_efficiency``: the share of the fp32 matmul peak the whole pair could reach if every
+    operation other than the ViT attention ran at that peak. ``bf16_max_speedup``: bf16 attention +
+    everything else at the bf16 peak, against the fp32 pair at the efficiency it was measured at.
+    """
+    if "float32_of_peak" not in att or "gflop" not in fast or not fast.get("fp32_efficiency"):
         return att
-    rest = fast["gflop"] - att["gflop"]  # GFLOP outside the ViT attention
-    fp32_floor = att["float32_s"] + rest / att["fp32_matmul_gflops"]
-    bf16_floor = att["bfloat16_s"] + rest / att["bf16_matmul_gflops"]
-    return {**att, "fp32_floor_s": fp32_floor, "fp32_max_efficiency": fast["gflop"] / fp32_floor / att["fp32_matmul_gflops"],
-            "bf16_floor_s": bf16_floor, "bf16_max_speedup": fast["min_s"] / bf16_floor}
+    total, attn = fast["gflop"], att["gflop"]
+    rest = total - attn  # GFLOP outside the ViT attention
+    fp32_work = attn / att["float32_of_peak"] + rest  # fp32 time x peak at the ceiling
+    bf16_work = attn / att["bfloat16_of_peak"] + rest
+    return {**att, "fp32_max_efficiency": total / fp32_work,
+            "bf16_max_speedup": att["bf16_over_fp32_peak"] * total / (fast["fp32_efficiency"] * bf16_work)}
 
 
 def flow_agreement(a_path: str, b_path: str) -> dict:
@@ -329,13 +343,14 @@ def render_markdown(r: dict) -> str:
             f"{s(d, 'min_s') if d else 'skipped'} | {s(d, 'peak_rss_mb', '{:.0f} MB') if d else '–'} | "
             f"{fd.get('max_abs_px', float('nan')):.1e} px |")
     lines += ["", "ViT attention kernel alone (same process, its own matmul peaks) and the ceilings it sets:", "",
-              "| size | tokens | attention GFLOP | fp32 s (GFLOP/s) | bf16 s (GFLOP/s) | best fp32 s/pair | max fp32 eff. | max bf16 speed-up |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| size | tokens | attention GFLOP (share) | fp32 kernel: s x 12, of fp32 peak | bf16 kernel: s x 12, of bf16 peak | "
+              "max fp32 eff. | max bf16 speed-up |",
+              "|---|---|---|---|---|---|---|"]
     for row in r["rows"]:
         a = row.get("attention_kernel", {})
-        if "fp32_floor_s" in a:
-            lines.append(f"| {row['size']} | {a['tokens']} | {a['gflop']:.0f} | {a['float32_s']:.2f} ({a['gflop'] / a['float32_s']:.0f}) | "
-                         f"{a['bfloat16_s']:.2f} ({a['gflop'] / a['bfloat16_s']:.0f}) | {a['fp32_floor_s']:.2f} | "
+        if "fp32_max_efficiency" in a:
+            lines.append(f"| {row['size']} | {a['tokens']} | {a['gflop']:.0f} ({a['gflop'] / row['fp32']['gflop']:.0%}) | "
+                         f"{a['float32_s']:.2f} s, {a['float32_of_peak']:.0%} | {a['bfloat16_s']:.2f} s, {a['bfloat16_of_peak']:.0%} | "
                          f"{a['fp32_max_efficiency']:.0%} | {a['bf16_max_speedup']:.1f}x |")
     u = r["reuse_256x256_32_frames"]
     if "min_s" in u:
