@@ -74,13 +74,14 @@ def vit_attention_kernel(h: int, w: int, rounds: int = 3) -> dict:
     from torch.utils.flop_counter import sdpa_flop_count
 
     n, heads, d, layers = 1 + (h // 8) * (w // 8), 6, 64, 12
-    out: dict = {"tokens": n}
+    shape = (2, heads, n, d)  # [B, h, N, d]
+    flop = sdpa_flop_count(shape, shape, shape) / 1e9  # GFLOP of one layer
+    out: dict = {"tokens": n, "gflop": layers * flop}
     peaks: dict[str, list[float]] = {}
     for dt in (torch.float32, torch.bfloat16):
         name = str(dt)[6:]
         qkv = torch.randn(2, n, 3, heads, d).to(dt)  # [B, N, 3, h, d], as Attention.split_qkv
         q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each [B, h, N, d], strided
-        flop = sdpa_flop_count(q.shape, k.shape, v.shape) / 1e9  # GFLOP of one layer
         F.scaled_dot_product_attention(q, k, v)  # warm-up
         times, ratios, peaks[name] = [], [], []
         for _ in range(rounds):
@@ -92,7 +93,6 @@ def vit_attention_kernel(h: int, w: int, rounds: int = 3) -> dict:
         out[f"{name}_s"] = layers * min(times)
         out[f"{name}_matmul_gflops"] = statistics.median(peaks[name])
         out[f"{name}_of_peak"] = statistics.median(ratios)
-        out["gflop"] = layers * flop
     out["bf16_over_fp32_peak"] = statistics.median(b / a for a, b in zip(peaks["float32"], peaks["bfloat16"]))
     return out
 
