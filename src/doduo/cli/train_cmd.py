@@ -29,6 +29,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("-o", "--out", required=True, help="output .safetensors path")
     e.set_defaults(func=_export)
 
+    v = subparsers.add_parser("train-validate", help="score weights by the fixed model-selection rule (held-out photos)")
+    v.add_argument("weights", nargs="+", help="model names or .safetensors / checkpoint paths (e.g. a run's snapshots)")
+    v.add_argument("--json", help="write the scores to this JSON file")
+    v.set_defaults(func=_validate)
+
 
 def _train(args: argparse.Namespace) -> int:
     from ..train import Trainer, load_config
@@ -64,6 +69,25 @@ def _plot(args: argparse.Namespace) -> int:
 
     paths = [Path(p) / "metrics.csv" if Path(p).is_dir() else Path(p) for p in args.csv]
     print(plot_losses(paths, args.out, smooth=args.smooth))
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from .. import load
+    from ..train.validate import selection_scores
+
+    results = {}
+    for name in args.weights:
+        results[name] = selection_scores(load(name))
+        r = results[name]
+        print(f"{name}: score {r['score']:.3f} px (synthetic EPE {r['synthetic_epe']:.2f}, shift EPE {r['shift_epe']:.2f}, "
+              f"shift <1px {100 * r['shift_within_1']:.1f} %)", flush=True)
+    if args.json:
+        from ..eval.resume import write_json_atomic
+
+        write_json_atomic(args.json, results)
+    best = min(results, key=lambda k: results[k]["score"])
+    print(f"selected: {best}")
     return 0
 
 

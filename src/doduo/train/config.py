@@ -45,6 +45,22 @@ class DataConfig:
 
 
 @dataclass
+class SyntheticConfig:
+    """Synthetic motion with exact flow, rendered from unlabeled photos / video frames (doduo.train.synthetic)."""
+
+    ratio: float = 0.0  # share of optimizer steps whose batch is synthetic (0 = the paper's recipe only)
+    photo_dirs: list[str] = field(default_factory=list)  # unlabeled photo folders (searched recursively)
+    exclude: list[str] = field(default_factory=list)  # path substrings never used (evaluation data)
+    video_backgrounds: float = 0.3  # share of backgrounds taken from the training clips' frames
+    holdout_every: int = 10  # every n-th photo (sorted by path) is held out for validation; 0 = none
+    max_shift: float = 0.2  # background translation, share of the crop side
+    max_layers: int = 3  # independently moving foreground layers
+    nonrigid: float = 0.03  # smooth deformation amplitude, share of the crop side
+    small_motion: float = 0.2  # share of pairs whose motion ranges are shrunk to <= 20 % (precision near zero)
+    photometric: bool = True  # lighting / colour / blur / noise changes
+
+
+@dataclass
 class ModelConfig:
     """The network trained."""
 
@@ -52,6 +68,7 @@ class ModelConfig:
     semantic_prior: bool = True  # False = the "w/o semantic prior" ablation (no candidate mask)
     candidate_ratio: float = 0.01
     init: Optional[str] = None  # optional .safetensors / checkpoint to start from
+    prior_bf16: bool = False  # run the frozen prior under bf16 autocast when its tokens are not cached (~3x faster on CPU)
 
 
 @dataclass
@@ -65,6 +82,7 @@ class LossConfig:
     visible: str = "topk"  # topk | none | cycle
     top_k: int = 2
     legacy_warp: bool = True  # the official 2x/(W-1)-1 warp normalization
+    flow: float = 1.0  # supervised robust end-point error on synthetic batches (full-resolution + 1/8 flow)
 
 
 @dataclass
@@ -87,6 +105,7 @@ class TrainConfig:
 
     data: DataConfig = field(default_factory=DataConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
+    synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     optim: OptimConfig = field(default_factory=OptimConfig)
     out_dir: str = "runs/default"
@@ -95,6 +114,7 @@ class TrainConfig:
     amp: str = "auto"  # auto (bf16 on CPU, fp16 on CUDA) | none | bf16 | fp16
     threads: int = 0  # torch CPU threads; 0 = torch default
     checkpoint_every: int = 100
+    snapshot_every: int = 0  # also export weights to <out_dir>/snapshots/step_XXXXXX.safetensors every n steps (0 = off)
     log_every: int = 10
     progress: bool = True
 

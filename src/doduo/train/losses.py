@@ -21,9 +21,10 @@ import torch.nn.functional as F
 from ..conventions import coords_grid
 
 EPS_MASK = 1e-8
+ALPHA, EPS = 0.45, 1e-3  # the Charbonnier penalty's exponent and epsilon (official values)
 
 
-def charbonnier(x: torch.Tensor, alpha: float = 0.45, eps: float = 1e-3) -> torch.Tensor:
+def charbonnier(x: torch.Tensor, alpha: float = ALPHA, eps: float = EPS) -> torch.Tensor:
     """Generalized Charbonnier penalty ``(x^2 + eps^2)^alpha``, element-wise, same shape as ``x``."""
     return torch.pow(torch.square(x) + eps**2, alpha)
 
@@ -139,3 +140,25 @@ def smoothness_loss(flow: torch.Tensor, segs: torch.Tensor) -> torch.Tensor:
     for a, b, mask in neighbour_pairs(flow, segs):
         total = total + _per_segment(charbonnier(a - b), mask)
     return total / 4.0
+
+
+def flow_loss(flow: torch.Tensor, flow_cells: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor,
+              gt_cells: torch.Tensor, valid_cells: torch.Tensor, stride: int = 8) -> torch.Tensor:
+    """Supervised robust end-point error (synthetic pairs): full resolution + the 1/8 grid, in pixels.
+
+    ``psi(|flow - gt|)`` (the Charbonnier penalty on the EPE) averaged over valid pixels, plus the same on
+    the 1/8-grid flow (grid cells, scaled by ``stride`` to pixels) over valid cells.
+
+    Args:
+        flow: ``[B, 2, H, W]`` predicted flow (pixels); gt: the exact flow, same shape; valid: ``[B, H, W]``.
+        flow_cells: ``[B, 2, h, w]`` predicted 1/8 flow (grid cells); gt_cells, valid_cells: its truth and mask.
+
+    Returns:
+        ``[B]`` loss per pair.
+    """
+    def psi_of_epe(sq_epe: torch.Tensor) -> torch.Tensor:  # charbonnier(|e|) from |e|^2: no norm gradient at 0
+        return torch.pow(sq_epe + EPS**2, ALPHA)
+
+    sq = (flow - gt).square().sum(1)  # [B, H, W]
+    sq_cells = ((flow_cells - gt_cells) * stride).square().sum(1)  # [B, h, w]
+    return masked_mean(psi_of_epe(sq), valid.float()) + masked_mean(psi_of_epe(sq_cells), valid_cells.float())

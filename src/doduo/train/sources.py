@@ -6,6 +6,7 @@ A :class:`Clip` is one video: a name, a frame count, a frame rate and random acc
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -154,3 +155,79 @@ def discover_clips(videos: Sequence[str] = (), frame_dirs: Sequence[str] = (), f
     if not clips:
         raise ValueError("no training clips found; set data.videos or data.frame_dirs to real videos / frame folders")
     return clips
+
+
+def _picture_key(path: Path) -> str:
+    """Files that are one picture at several resolutions share this key (KDE ``contents/images/WxH.jpg``
+    folders; ``Name_1920x1080.png`` / ``Name_Portrait`` variants)."""
+    if path.parent.name.startswith("images") and path.stem[:1].isdigit():
+        return str(path.parent)
+    stem = re.sub(r"([_-]?\d{3,4}x\d{3,4})|([_-]?portrait)", "", path.stem, flags=re.IGNORECASE)
+    return str(path.parent / stem.lower())
+
+
+class PhotoCollection:
+    """Unlabeled still photos (e.g. the wallpapers Debian packages ship), for synthetic motion.
+
+    Files are found recursively; a folder holding the same picture at several resolutions (the KDE
+    ``contents/images/<W>x<H>.jpg`` layout) counts once, at its largest size. Images are decoded at a
+    reduced scale (libjpeg's DCT scaling) so that their shorter side stays >= ``min_side``.
+
+    Args:
+        roots: folders (searched recursively) or image files.
+        min_side: smallest shorter side kept (smaller images are skipped) and the decoding target.
+        exclude: path substrings never used (evaluation data must not be trained on).
+    """
+
+    def __init__(self, roots: Sequence[str], min_side: int = 320, exclude: Sequence[str] = ()) -> None:
+        from PIL import Image
+
+        files: list[Path] = []
+        for entry in roots:
+            p = Path(entry)
+            if p.is_file():
+                files.append(p)
+            elif p.is_dir():
+                files.extend(sorted(f for f in p.rglob("*") if f.is_file() and f.suffix.lower() in IMAGE_EXTS))
+            else:
+                raise FileNotFoundError(f"photo folder {p} not found; install it or remove it from data.photo_dirs")
+        best: dict[str, tuple[int, Path, tuple[int, int]]] = {}
+        for f in files:
+            if any(x in str(f) for x in exclude):
+                continue
+            try:
+                with Image.open(f) as im:
+                    w, h = im.size
+            except (OSError, ValueError):
+                continue  # not an image PIL can read: skipped, never fatal for a run
+            if min(h, w) < min_side:
+                continue
+            group = _picture_key(f)
+            if group not in best or h * w > best[group][0]:
+                best[group] = (h * w, f, (h, w))
+        self.files = [best[g][1] for g in sorted(best)]
+        self.sizes = [best[g][2] for g in sorted(best)]
+        self.min_side = min_side
+
+    def __len__(self) -> int:
+        return len(self.files)
+
+    def read(self, index: int) -> np.ndarray:
+        """Photo ``index`` as uint8 RGB ``[H, W, 3]``, its shorter side reduced towards ``min_side``."""
+        h, w = self.sizes[index]
+        factor = 1
+        while factor < 8 and min(h, w) // (factor * 2) >= self.min_side:
+            factor *= 2
+        flag = {1: cv2.IMREAD_COLOR, 2: cv2.IMREAD_REDUCED_COLOR_2, 4: cv2.IMREAD_REDUCED_COLOR_4,
+                8: cv2.IMREAD_REDUCED_COLOR_8}[factor]
+        img = cv2.imread(str(self.files[index]), flag)
+        if img is None:
+            raise RuntimeError(f"cannot decode photo {self.files[index]}")
+        return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+    def split(self, every: int) -> tuple[list[int], list[int]]:
+        """``(train, held_out)`` indices: every ``every``-th photo (sorted by path) is held out for validation."""
+        idx = list(range(len(self)))
+        if every <= 0:
+            return idx, []
+        return [i for i in idx if i % every != every - 1], [i for i in idx if i % every == every - 1]

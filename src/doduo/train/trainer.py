@@ -19,23 +19,26 @@ from typing import Optional, Sequence
 import torch
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, Dataset
 
 from ..io import normalize
 from .cache import FeatureCache, weights_hash
 from .checkpoint import CKPT_NAME, load_checkpoint, save_checkpoint
 from .config import TrainConfig, save_config
-from .data import PairDataset, PositionSampler, one_hot_segments
+from .data import PositionSampler, one_hot_segments
 from .distributed import DistInfo, all_reduce_mean, barrier, cleanup, init_distributed
 from .export import export_weights
 from .features import SemanticProvider
 from .metrics import MetricsLog
+from .losses import flow_loss
 from .objective import compute_losses
 from .schedule import lr_factor
 from .segment import FeatureSegmenter
 from .sources import Clip, discover_clips
+from .synthetic_data import training_dataset
 
-LOGGED = ("loss", "photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction")
+LOGGED = ("loss", "photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction",
+          "flow_loss", "flow_epe", "synthetic")
 
 
 def _ignore_interrupts(worker_id: int) -> None:  # noqa: ARG001 - DataLoader worker_init_fn
@@ -54,6 +57,13 @@ def resolve_amp(amp: str, device: torch.device) -> Optional[torch.dtype]:
     if table[amp] is torch.float16 and device.type != "cuda":
         raise ValueError("amp=fp16 needs CUDA; use amp=bf16 on CPU")
     return table[amp]
+
+
+def make_loader(dataset: Dataset, cfg: TrainConfig, start: int, rank: int = 0, world: int = 1) -> DataLoader:
+    """The batches of one rank from optimizer step ``start`` on: its slice of every global batch."""
+    sampler = PositionSampler(start, cfg.optim.steps, cfg.data.batch_size, rank, world)
+    return DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler, num_workers=cfg.data.num_workers,
+                      worker_init_fn=_ignore_interrupts if cfg.data.num_workers > 0 else None)
 
 
 def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tuple[nn.Module, nn.Module]:
@@ -99,7 +109,12 @@ class Trainer:
             raise ValueError("a semantic backbone is needed for the feature-metric loss and the prior")
         self.net = net.to(self.info.device)
         self.backbone = backbone.to(self.info.device).eval()
-        self.clips = list(clips) if clips is not None else discover_clips(cfg.data.videos, cfg.data.frame_dirs, cfg.data.frame_rate)
+        if clips is not None:
+            self.clips = list(clips)
+        elif cfg.data.videos or cfg.data.frame_dirs or cfg.synthetic.ratio < 1.0:
+            self.clips = discover_clips(cfg.data.videos, cfg.data.frame_dirs, cfg.data.frame_rate)
+        else:
+            self.clips = []
         self.out_dir = Path(cfg.out_dir)
         self.amp = resolve_amp(cfg.amp, self.info.device)
         self._stop = False
@@ -115,10 +130,12 @@ class Trainer:
     def _provider(self) -> SemanticProvider:
         d = self.cfg.data
         cache = None
+        if d.cache_dir and self.cfg.model.prior_bf16:
+            raise ValueError("model.prior_bf16 with data.cache_dir: the cache holds fp32 tokens; drop one of the two")
         if d.cache_dir:
             cache = FeatureCache(d.cache_dir, self.cfg.model.backbone, weights_hash(self.backbone))
         seg = FeatureSegmenter(clusters=d.kmeans_clusters, max_segments=d.max_segments, seed=self.cfg.seed)
-        return SemanticProvider(self.backbone, cache, seg)
+        return SemanticProvider(self.backbone, cache, seg, bf16=self.cfg.model.prior_bf16)
 
     def _on_signal(self, signum, frame) -> None:  # noqa: ARG002 - signal handler signature
         self._stop = True
@@ -133,7 +150,32 @@ class Trainer:
                 signal.signal(s, h)
 
     # ------------------------------------------------------------------ step
+    def _autocast(self):
+        dev = self.info.device
+        return torch.autocast(dev.type, dtype=self.amp) if self.amp is not None else contextlib.nullcontext()
+
+    def _synthetic_losses(self, model: nn.Module, provider: SemanticProvider, batch: dict) -> dict[str, torch.Tensor]:
+        """Supervised terms of a synthetic batch (exact flow); the paper's terms are not computed (NaN in the log)."""
+        dev = self.info.device
+        src, dst = normalize(batch["src"].to(dev)), normalize(batch["dst"].to(dev))  # [B, 3, H, W]
+        prior = self.cfg.model.semantic_prior
+        tok = provider.compute(torch.cat([src, dst], 0)) if prior else None  # [2B, h*w, C']
+        b = src.shape[0]
+        with self._autocast():
+            out = model(src, dst, sem_src=None if tok is None else tok[:b], sem_dst=None if tok is None else tok[b:])
+        gt, valid = batch["flow"].to(dev), batch["valid"].to(dev)  # [B, 2, H, W], [B, H, W]
+        loss = flow_loss(out.flow.float(), out.flow_low.float(), gt, valid, batch["flow_cells"].to(dev),
+                         batch["valid_cells"].to(dev)).mean()
+        with torch.no_grad():
+            epe = ((out.flow.float() - gt).norm(dim=1) * valid).sum() / valid.sum().clamp(min=1)
+        nan = loss.new_tensor(float("nan"))
+        terms = {k: nan for k in ("photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction")}
+        terms.update(loss=self.cfg.loss.flow * loss, flow_loss=loss.detach(), flow_epe=epe, synthetic=loss.new_tensor(1.0))
+        return terms
+
     def _losses(self, model: nn.Module, provider: SemanticProvider, batch: dict) -> dict[str, torch.Tensor]:
+        if "flow" in batch:
+            return self._synthetic_losses(model, provider, batch)
         dev = self.info.device
         src01, dst01 = batch["src"].to(dev), batch["dst"].to(dev)  # [B, 3, H, W]
         src, dst = normalize(src01), normalize(dst01)
@@ -152,15 +194,17 @@ class Trainer:
             keep = segs.mean(dim=(-2, -1)) >= self.cfg.data.min_segment_area  # [B, N]
             segs = segs * keep[..., None, None]
         prior = self.cfg.model.semantic_prior
-        ctx = torch.autocast(dev.type, dtype=self.amp) if self.amp is not None else contextlib.nullcontext()
-        with ctx:
+        with self._autocast():
             out = model(src, dst, sem_src=tok_s if prior else None, sem_dst=tok_d if prior else None)
             bwd = None
             if self.cfg.loss.visible == "cycle":
                 bwd = model(dst, src, sem_src=tok_d if prior else None, sem_dst=tok_s if prior else None).flow
         sem_s = tok_s.transpose(1, 2).reshape(b, -1, h, w)  # [B, C', h, w]
         sem_d = tok_d.transpose(1, 2).reshape(b, -1, h, w)
-        return compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd)
+        terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd)
+        nan = terms["loss"].new_tensor(float("nan"))
+        terms.update(flow_loss=nan, flow_epe=nan, synthetic=terms["loss"].new_tensor(0.0))
+        return terms
 
     # ------------------------------------------------------------------ run
     def run(self, resume: bool = False) -> Path:
@@ -182,10 +226,8 @@ class Trainer:
             ids = [info.device.index] if info.device.type == "cuda" else None
             model = DistributedDataParallel(self.net, device_ids=ids)
         scaler = torch.amp.GradScaler("cuda") if self.amp is torch.float16 else None
-        dataset = PairDataset(self.clips, cfg.data, cfg.seed)
-        sampler = PositionSampler(step, cfg.optim.steps, cfg.data.batch_size, info.rank, info.world)
-        loader = DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler, num_workers=cfg.data.num_workers,
-                            worker_init_fn=_ignore_interrupts if cfg.data.num_workers > 0 else None)
+        loader = make_loader(training_dataset(self.clips, cfg.data, cfg.synthetic, cfg.seed, info.world), cfg, step,
+                             info.rank, info.world)
         provider = self._provider()
         log = MetricsLog(self.out_dir, tensorboard=True) if main else None
         if log is not None:
@@ -220,7 +262,7 @@ class Trainer:
                     if step % cfg.log_every == 0 or step == cfg.optim.steps:
                         now = time.perf_counter()
                         row = {"step": step, "lr": sched.get_last_lr()[0], "grad_norm": float(gnorm)}
-                        for k in LOGGED:
+                        for k in LOGGED:  # terms of the last step (NaN where its batch kind has none)
                             row[k] = float(all_reduce_mean(terms[k].detach().float(), info))
                         row["step_time"] = (now - t_last) * cfg.data.batch_size * info.world / max(pairs, 1)
                         row["pairs_per_s"] = pairs / max(now - t_last, 1e-9)
@@ -231,6 +273,8 @@ class Trainer:
                             bar.set_postfix(loss=f"{row['loss']:.4f}", pairs_s=f"{row['pairs_per_s']:.2f}")
                     if bar is not None:
                         bar.update(1)
+                    if main and cfg.snapshot_every > 0 and step % cfg.snapshot_every == 0:
+                        export_weights(self.net, cfg, step, self.out_dir / "snapshots" / f"step_{step:06d}.safetensors")
                     stop = self._stop_requested()
                     if step % cfg.checkpoint_every == 0 or step == cfg.optim.steps or stop:
                         self._save(ckpt_path, opt, sched, step)

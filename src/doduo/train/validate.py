@@ -48,3 +48,44 @@ def shift_epe(model, pairs) -> dict[str, float]:
         errs.append(e)
     e = np.concatenate(errs)
     return {"shift_epe": float(e.mean()), "shift_acc@3": float((e < 3).mean()), "pairs": len(pairs)}
+
+
+# The model-selection rule, fixed before any benchmark is looked at (docs/training.md, "Model selection").
+SELECTION_PHOTO_DIRS = ("/usr/share/backgrounds", "/usr/share/wallpapers")
+SELECTION_HOLDOUT_EVERY = 10
+SELECTION_SIZE = (192, 256)
+SELECTION_PAIRS = 24
+
+
+def pair_epe(model, src: np.ndarray, dst: np.ndarray, flow: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """End-point errors (px) of ``model.flow(src, dst)`` against ``flow`` [H, W, 2] at ``valid`` pixels."""
+    pred = model.flow(src, dst)[0].float().numpy().transpose(1, 2, 0)  # [H, W, 2]
+    return np.linalg.norm(pred - flow, axis=-1)[valid]
+
+
+@torch.no_grad()
+def selection_scores(model, photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = SELECTION_PAIRS,
+                     holdout_every: int = SELECTION_HOLDOUT_EVERY, size: tuple[int, int] = SELECTION_SIZE) -> dict[str, float]:
+    """The selection rule's figures: EPE on synthetic pairs and on pure shifts of the *held-out* photos.
+
+    ``score`` = mean of the two mean EPEs (px); lower is better. The held-out photos (every
+    ``holdout_every``-th of the collection, sorted by path) are never trained on
+    (``synthetic.holdout_every`` uses the same split).
+    """
+    from .config import SyntheticConfig
+    from .sources import PhotoCollection
+    from .synthetic import MotionRanges
+    from .synthetic_data import validation_pairs
+
+    photos = PhotoCollection(list(photo_dirs))
+    syn = SyntheticConfig(photo_dirs=list(photo_dirs), holdout_every=holdout_every)
+    pairs = validation_pairs(photos, syn, size, n=n)
+    e_syn = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in pairs])
+    ranges = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0, nonrigid=0.0, max_layers=0,
+                          photometric=False, max_shift=0.1)
+    shifts = validation_pairs(photos, syn, size, n=n // 2, ranges=ranges)
+    e_shift = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in shifts])
+    out = {"synthetic_epe": float(e_syn.mean()), "synthetic_within_1": float((e_syn < 1).mean()),
+           "shift_epe": float(e_shift.mean()), "shift_within_1": float((e_shift < 1).mean())}
+    out["score"] = 0.5 * (out["synthetic_epe"] + out["shift_epe"])
+    return out

@@ -6,6 +6,8 @@ averaged over each segment's pixels, and the ``k`` best segments are kept.
 """
 from __future__ import annotations
 
+from typing import Optional
+
 import torch
 import torch.nn.functional as F
 
@@ -29,26 +31,48 @@ def segment_scores(corr_max: torch.Tensor, segs: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def select_segments(corr_max: torch.Tensor, segs: torch.Tensor, k: int = 2) -> tuple[torch.Tensor, torch.Tensor]:
+def select_segments(corr_max: torch.Tensor, segs: torch.Tensor, k: int = 2,
+                    moving: Optional[torch.Tensor] = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Keep the ``k`` source segments with the highest :func:`segment_scores`.
 
     Args:
         corr_max: ``[B, h, w]``.
         segs: ``[B, N, H, W]`` with ``N >= k``.
         k: number of segments kept (the paper's top-k; 2 in the official recipe).
+        moving: optional ``[B, H, W]`` 0/1 mask of the source pixels that move relative to the
+            pair's global motion (:func:`doduo.train.motion.moving_masks_batch`). When given, its
+            pixels are first carved out of ``segs``, the top-k are ranked on what is left, and the
+            moving region is appended as one more region (channel ``k``; empty for a pair without
+            movers). ``None`` (the default) is exactly the official selection.
 
     Returns:
         ``(selected [B, k, H, W], union [B, H, W])``, float 0/1: each selected segment (for the
         distance loss) and their union (the visible region of the photometric and feature losses).
+        With ``moving``: ``selected`` is ``[B, k + 1, H, W]``.
     """
     if segs.shape[1] < k:
         raise ValueError(f"need at least k={k} segment channels, got {segs.shape[1]}; lower visible.top_k")
+    if moving is not None:
+        return _select_with_moving(corr_max, segs, k, moving)
     scores = segment_scores(corr_max, segs)  # [B, N]
     idx = scores.topk(k, dim=1).indices  # [B, k]
     batch = torch.arange(segs.shape[0], device=segs.device)[:, None]  # [B, 1]
     selected = segs[batch, idx].float()  # [B, k, H, W]
     union = (selected.sum(1) > 0).float()  # [B, H, W]
     return selected, union
+
+
+@torch.no_grad()
+def _select_with_moving(corr_max: torch.Tensor, segs: torch.Tensor, k: int,
+                        moving: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Top-k of the segments without the moving pixels, plus the moving region as channel ``k``."""
+    moving = (moving > 0).to(segs.dtype)  # [B, H, W]
+    if moving.shape != (segs.shape[0], *segs.shape[-2:]):
+        raise ValueError(f"moving mask {tuple(moving.shape)} does not fit segments {tuple(segs.shape)}")
+    static = segs * (1.0 - moving[:, None])  # [B, N, H, W]
+    selected, _ = select_segments(corr_max, static, k)  # [B, k, H, W]
+    selected = torch.cat([selected, moving[:, None].float()], 1)  # [B, k + 1, H, W]
+    return selected, (selected.sum(1) > 0).float()
 
 
 @torch.no_grad()
