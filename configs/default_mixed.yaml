@@ -34,11 +34,11 @@ loss:
   legacy_warp: false
   flow: 1.0
 optim:
-  steps: 4500
+  steps: 3600
   lr: 2.0e-4
   warmup_steps: 100
 out_dir: runs/default_mixed
-threads: 2
+threads: 1
 checkpoint_every: 100
 log_every: 10
 snapshot_every: 500

@@ -3,10 +3,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
-  # real data with ground truth (ViSP Castle-simu), real training videos (OpenCV samples), browser tests
-  if ! dpkg -s visp-images-data opencv-doc chromium chromium-driver >/dev/null 2>&1; then
+  # real data with ground truth (ViSP Castle-simu), real training videos (OpenCV samples), browser tests,
+  # unlabeled photo collections for the synthetic-motion training data (wallpaper packages)
+  PKGS="visp-images-data opencv-doc chromium chromium-driver"
+  PHOTOS="gnome-backgrounds mate-backgrounds plasma-workspace-wallpapers ukui-wallpapers lomiri-wallpapers sway-backgrounds"
+  if ! dpkg -s $PKGS $PHOTOS >/dev/null 2>&1; then
     (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-      visp-images-data opencv-doc chromium chromium-driver >/dev/null) || echo "setup: warning: apt packages not installed"
+      $PKGS $PHOTOS >/dev/null) || echo "setup: warning: apt packages not installed"
   fi
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv

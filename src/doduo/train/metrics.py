@@ -46,8 +46,8 @@ class MetricsLog:
             w.writerows(rows)
         os.replace(tmp, self.path)
 
-    def log(self, row: dict[str, float]) -> None:
-        """Append one row (must contain ``step``)."""
+    def log(self, row: dict[str, Optional[float]]) -> None:
+        """Append one row (must contain ``step``; ``None`` = not measured at this step, an empty cell)."""
         if self.fields is None:
             self.fields = list(row)
             with open(self.path, "w", newline="") as fh:
@@ -56,7 +56,7 @@ class MetricsLog:
             csv.DictWriter(fh, fieldnames=self.fields, extrasaction="ignore").writerow(row)
         if self.tb is not None:
             for k, v in row.items():
-                if k != "step":
+                if k != "step" and v is not None:
                     self.tb.add_scalar(k, float(v), int(row["step"]))
 
     def close(self) -> None:
@@ -65,12 +65,12 @@ class MetricsLog:
 
 
 def read_metrics(path: str | os.PathLike) -> dict[str, list[float]]:
-    """Columns of a ``metrics.csv`` as float lists."""
+    """Columns of a ``metrics.csv`` as float lists, one value per row (NaN for an empty cell)."""
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     if not rows:
         raise ValueError(f"{path} has no rows")
-    return {k: [float(r[k]) for r in rows if r.get(k) not in (None, "")] for k in rows[0]}
+    return {k: [float(r[k]) if r.get(k) not in (None, "") else float("nan") for r in rows] for k in rows[0]}
 
 
 def plot_losses(csv_paths: Sequence[str | os.PathLike], out: str | os.PathLike,
@@ -90,10 +90,12 @@ def plot_losses(csv_paths: Sequence[str | os.PathLike], out: str | os.PathLike,
         for ax, k in zip(axes[0], keys):
             if k not in m:
                 continue
-            y = np.asarray(m[k])
+            y, x = np.asarray(m[k]), np.asarray(m["step"])
+            keep = np.isfinite(y)  # a term logged only on some steps (synthetic vs video batches)
+            x, y = x[keep], y[keep]
             if smooth > 1 and len(y) >= smooth:
                 y = np.convolve(y, np.ones(smooth) / smooth, mode="valid")
-            ax.plot(np.asarray(m["step"])[len(m["step"]) - len(y):], y, label=label)
+            ax.plot(x[len(x) - len(y):], y, label=label)
     for ax, k in zip(axes[0], keys):
         ax.set_title(k)
         ax.set_xlabel("step")

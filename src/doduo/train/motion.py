@@ -39,15 +39,27 @@ def _gray(image: np.ndarray) -> np.ndarray:
     return cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
 
 
-def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 12) -> tuple[np.ndarray, str]:
-    """Similarity transform ``A`` (2x3) with ``A @ [x, y, 1]`` = the target pixel of source pixel (x, y).
+def _plausible(m: np.ndarray) -> bool:
+    """A source -> target 3x3 transform that a camera / crop change can produce (no flips, no wild warps)."""
+    if not np.all(np.isfinite(m)) or abs(m[2, 2]) < 1e-8:
+        return False
+    m = m / m[2, 2]
+    det = float(np.linalg.det(m[:2, :2]))
+    return 0.5 < det < 2.0 and float(np.abs(m[2, :2]).max()) < 2e-3
 
-    ORB features (1000), brute-force Hamming matching with cross-check, RANSAC similarity
-    (``cv2.estimateAffinePartial2D``, 2 px). With fewer than ``min_inliers`` inliers: a translation
-    from phase correlation when its response is > 0.05, else the identity.
+
+def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 15,
+                     model: str = "homography") -> tuple[np.ndarray, str]:
+    """Global transform ``M`` (3x3) with ``M @ [x, y, 1]`` ~ the target pixel of source pixel (x, y).
+
+    ORB features (1000 per frame), brute-force Hamming matching with cross-check, RANSAC (2 px):
+    a homography (``model="homography"``: planar scenes, camera rotation, crops) or a similarity
+    (``"similarity"``). A fit with fewer than ``min_inliers`` inliers or an implausible one falls
+    back to the similarity, then to a translation from phase correlation (response > 0.05), then
+    to the identity.
 
     Returns:
-        ``(A [2, 3] float64, method)`` with method ``"orb"``, ``"phase"`` or ``"identity"``.
+        ``(M [3, 3] float64, method)`` with method ``"homography"``, ``"similarity"``, ``"phase"`` or ``"identity"``.
     """
     g0, g1 = _gray(src), _gray(dst)
     orb = cv2.ORB_create(nfeatures=1000, fastThreshold=10)
@@ -58,29 +70,38 @@ def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 12) ->
         if len(matches) >= min_inliers:
             p0 = np.float32([k0[m.queryIdx].pt for m in matches])
             p1 = np.float32([k1[m.trainIdx].pt for m in matches])
+            if model == "homography":
+                h, inl = cv2.findHomography(p0, p1, cv2.RANSAC, 2.0, maxIters=2000, confidence=0.995)
+                if h is not None and inl is not None and int(inl.sum()) >= min_inliers and _plausible(h):
+                    return h / h[2, 2], "homography"
             a, inl = cv2.estimateAffinePartial2D(p0, p1, method=cv2.RANSAC, ransacReprojThreshold=2.0,
                                                  maxIters=2000, confidence=0.995)
             if a is not None and inl is not None and int(inl.sum()) >= min_inliers:
-                return a.astype(np.float64), "orb"
+                m = np.vstack([a, [0.0, 0.0, 1.0]])
+                if _plausible(m):
+                    return m, "similarity"
     win = cv2.createHanningWindow(g0.shape[::-1], cv2.CV_32F)
     (dx, dy), response = cv2.phaseCorrelate(g0.astype(np.float32), g1.astype(np.float32), win)
-    if response > 0.05:
-        # phaseCorrelate returns the shift of g1 relative to g0: g1(x + d) ~ g0(x)
-        return np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]]), "phase"
-    return np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), "identity"
+    if response > 0.05:  # phaseCorrelate's shift maps source pixels to target pixels: g1(x + d) ~ g0(x)
+        return np.array([[1.0, 0.0, dx], [0.0, 1.0, dy], [0.0, 0.0, 1.0]]), "phase"
+    return np.eye(3), "identity"
 
 
-def align_target(dst: np.ndarray, affine: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """The target resampled on the source grid (``out(p) = dst(A p)``) and where it is defined.
+def align_target(dst: np.ndarray, transform: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The target resampled on the source grid (``out(p) = dst(M p)``) and where it is defined.
+
+    Args:
+        transform: source -> target ``[3, 3]`` (or ``[2, 3]`` affine).
 
     Returns:
         ``(aligned [H, W(, C)] like dst, valid [H, W] bool)``.
     """
     h, w = shape
+    m = np.vstack([transform, [0.0, 0.0, 1.0]]) if transform.shape == (2, 3) else transform
     flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
-    aligned = cv2.warpAffine(dst, affine, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
+    aligned = cv2.warpPerspective(dst, m, (w, h), flags=flags, borderMode=cv2.BORDER_REPLICATE)
     ones = np.full(dst.shape[:2], 255, np.uint8)
-    valid = cv2.warpAffine(ones, affine, (w, h), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    valid = cv2.warpPerspective(ones, m, (w, h), flags=flags, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     valid = cv2.erode(valid, np.ones((5, 5), np.uint8)) == 255  # drop the resampled border
     return aligned, valid
 
@@ -94,21 +115,36 @@ def _open_close(mask: np.ndarray, open_px: int, close_px: int) -> np.ndarray:
     return m > 0
 
 
-def _absdiff(a: np.ndarray, b: np.ndarray, blur: int) -> np.ndarray:
-    d = np.abs(a.astype(np.float32) - b.astype(np.float32))
-    d = d.max(-1) if d.ndim == 3 else d  # [H, W]
-    return cv2.GaussianBlur(d, (blur, blur), 0) if blur > 1 else d
+def _absdiff(a: np.ndarray, b: np.ndarray, blur: int, tolerance: int = 0) -> np.ndarray:
+    """``min over |shift| <= tolerance`` of ``max_c |a(p) - b(p + shift)|``, Gaussian-blurred: ``[H, W]``."""
+    fa, fb = a.astype(np.float32), b.astype(np.float32)
+    if blur > 1:
+        fa, fb = cv2.GaussianBlur(fa, (blur, blur), 0), cv2.GaussianBlur(fb, (blur, blur), 0)
+    r = max(0, int(tolerance))
+    pad = [(r, r), (r, r)] + ([(0, 0)] if fb.ndim == 3 else [])
+    fb_pad = np.pad(fb, pad, mode="edge")
+    h, w = fa.shape[:2]
+    best = None
+    for dy in range(2 * r + 1):
+        for dx in range(2 * r + 1):
+            d = np.abs(fa - fb_pad[dy:dy + h, dx:dx + w])
+            d = d.max(-1) if d.ndim == 3 else d
+            best = d if best is None else np.minimum(best, d)
+    return best
 
 
 def change_mask(src: np.ndarray, aligned: np.ndarray, valid: np.ndarray, threshold: float = 30.0,
-                blur: int = 5, open_px: int = 3, close_px: int = 5) -> np.ndarray:
+                blur: int = 5, tolerance: int = 0, open_px: int = 3, close_px: int = 5) -> np.ndarray:
     """Pixels where the source and the aligned target differ: ``[H, W]`` bool.
+
+    ``tolerance``: a source pixel matches the aligned target anywhere within this many pixels
+    (absorbs sub-pixel resampling and small residual misalignment at edges).
 
     The threshold (grey levels, 0-255) is raised to ``median + 6 * 1.4826 * MAD`` of the difference
     inside the overlap when that is larger (a global brightness change or a poor alignment should
     not flag the whole frame).
     """
-    d = _absdiff(src, aligned, blur)
+    d = _absdiff(src, aligned, blur, tolerance)
     inside = d[valid]
     if inside.size:
         med = float(np.median(inside))
@@ -117,26 +153,28 @@ def change_mask(src: np.ndarray, aligned: np.ndarray, valid: np.ndarray, thresho
     return _open_close((d > threshold) & valid, open_px, close_px)
 
 
-def moving_mask(src: np.ndarray, dst: np.ndarray, threshold: float = 30.0, sigma: float = 12.0,
-                snap: bool = True, superpixel_size: int = 64, max_changed: float = 0.5,
-                affine: Optional[np.ndarray] = None) -> np.ndarray:
+def moving_mask(src: np.ndarray, dst: np.ndarray, threshold: float = 30.0, tolerance: int = 0, sigma: float = 12.0,
+                snap: bool = False, superpixel_size: int = 64, max_changed: float = 0.5, model: str = "homography",
+                transform: Optional[np.ndarray] = None) -> np.ndarray:
     """Source pixels that move relative to the pair's global motion: ``[H, W]`` bool.
 
     Args:
         src, dst: uint8 ``[H, W, 3]`` RGB (or ``[H, W]`` grey) frames of one pair.
         threshold: change threshold in grey levels (see :func:`change_mask`).
+        tolerance: residual misalignment (px) absorbed by the difference (see :func:`change_mask`).
         sigma: Gaussian scale (px) of the local static-background estimate.
         snap: keep a SLIC superpixel of the source when at least half of it is moving.
         superpixel_size: mean superpixel area for ``snap``.
         max_changed: if more than this share of the overlap changed, the alignment is not trusted
             (parallax, a cut, a lighting change) and nothing is returned.
-        affine: a known source -> target similarity (default: :func:`global_alignment`).
+        model: global motion model of :func:`global_alignment`.
+        transform: a known source -> target transform (default: :func:`global_alignment`).
     """
     h, w = src.shape[:2]
-    if affine is None:
-        affine, _ = global_alignment(src, dst)
-    aligned, valid = align_target(dst, affine, (h, w))
-    changed = change_mask(src, aligned, valid, threshold)
+    if transform is None:
+        transform, _ = global_alignment(src, dst, model=model)
+    aligned, valid = align_target(dst, transform, (h, w))
+    changed = change_mask(src, aligned, valid, threshold, tolerance=tolerance)
     if not changed.any() or changed.sum() > max_changed * max(1, valid.sum()):
         return np.zeros((h, w), bool)
     static = (valid & ~cv2.dilate(changed.astype(np.uint8), np.ones((7, 7), np.uint8)).astype(bool)).astype(np.float32)

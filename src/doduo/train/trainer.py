@@ -155,7 +155,7 @@ class Trainer:
         return torch.autocast(dev.type, dtype=self.amp) if self.amp is not None else contextlib.nullcontext()
 
     def _synthetic_losses(self, model: nn.Module, provider: SemanticProvider, batch: dict) -> dict[str, torch.Tensor]:
-        """Supervised terms of a synthetic batch (exact flow); the paper's terms are not computed (NaN in the log)."""
+        """Supervised terms of a synthetic batch (exact flow); the paper's terms are not computed (empty in the log)."""
         dev = self.info.device
         src, dst = normalize(batch["src"].to(dev)), normalize(batch["dst"].to(dev))  # [B, 3, H, W]
         prior = self.cfg.model.semantic_prior
@@ -168,10 +168,8 @@ class Trainer:
                          batch["valid_cells"].to(dev)).mean()
         with torch.no_grad():
             epe = ((out.flow.float() - gt).norm(dim=1) * valid).sum() / valid.sum().clamp(min=1)
-        nan = loss.new_tensor(float("nan"))
-        terms = {k: nan for k in ("photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction")}
-        terms.update(loss=self.cfg.loss.flow * loss, flow_loss=loss.detach(), flow_epe=epe, synthetic=loss.new_tensor(1.0))
-        return terms
+        return {"loss": self.cfg.loss.flow * loss, "flow_loss": loss.detach(), "flow_epe": epe,
+                "synthetic": loss.new_tensor(1.0)}
 
     def _losses(self, model: nn.Module, provider: SemanticProvider, batch: dict) -> dict[str, torch.Tensor]:
         if "flow" in batch:
@@ -202,8 +200,7 @@ class Trainer:
         sem_s = tok_s.transpose(1, 2).reshape(b, -1, h, w)  # [B, C', h, w]
         sem_d = tok_d.transpose(1, 2).reshape(b, -1, h, w)
         terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd)
-        nan = terms["loss"].new_tensor(float("nan"))
-        terms.update(flow_loss=nan, flow_epe=nan, synthetic=terms["loss"].new_tensor(0.0))
+        terms["synthetic"] = terms["loss"].new_tensor(0.0)
         return terms
 
     # ------------------------------------------------------------------ run
@@ -262,8 +259,8 @@ class Trainer:
                     if step % cfg.log_every == 0 or step == cfg.optim.steps:
                         now = time.perf_counter()
                         row = {"step": step, "lr": sched.get_last_lr()[0], "grad_norm": float(gnorm)}
-                        for k in LOGGED:  # terms of the last step (NaN where its batch kind has none)
-                            row[k] = float(all_reduce_mean(terms[k].detach().float(), info))
+                        for k in LOGGED:  # terms of the last step (None = its batch kind has no such term)
+                            row[k] = float(all_reduce_mean(terms[k].detach().float(), info)) if k in terms else None
                         row["step_time"] = (now - t_last) * cfg.data.batch_size * info.world / max(pairs, 1)
                         row["pairs_per_s"] = pairs / max(now - t_last, 1e-9)
                         t_last, pairs = now, 0
