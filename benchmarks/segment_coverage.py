@@ -262,7 +262,14 @@ def markdown(res: dict, command: str) -> str:
         lines.append(f"| {name} | {r['any']:.3f} | {r['selected']:.3f} | {r['selected_in_view']:.3f} | "
                      f"{r['selected_per_pair_mean']:.3f} | {r['visible_fraction']:.3f} | {mp} | {ms} |")
     lines += ["", f"Motion cue: {v['seconds_per_pair_motion_cue'] * 1000:.0f} ms per pair on this CPU "
-              f"(change mask alone {v['seconds_per_pair_change_mask'] * 1000:.0f} ms).", ""]
+              f"(change mask alone {v['seconds_per_pair_change_mask'] * 1000:.0f} ms).", "",
+              "Notes: `selected` counts all moving source pixels, `in target view` only those whose frame position "
+              "lies inside the target's crop. vtest.avi reports 10 fps, so the trainer's 1-3 s targets are 12-30 "
+              "frames away (stride 6). The motion cue's defaults (threshold 30, no shift tolerance, no superpixel "
+              "snapping, homography only with 10 % more inliers than the similarity) were chosen on other pairs "
+              "of the same video (sample indices 1000-1079, disjoint from the 0-119 measured here) and the "
+              "other clips' pairs 1000-1011; the ground truth's threshold (30 on |frame - median|) is "
+              "independent of the cue's (30 on |source - aligned target|) but has the same value.", ""]
     if res.get("other_clips"):
         lines += ["## Motion cue on the other default training clips (no ground truth)", "",
                   "| clip | pairs | mean flagged share | pairs with a moving region | max flagged share |", "|---|---|---|---|---|"]

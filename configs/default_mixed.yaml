@@ -30,11 +30,13 @@ synthetic:
 model:
   init: runs/default_stage2/model.safetensors
   prior_bf16: true
+  candidate_ratio: 0.1   # 10 % of the target cells (the paper: 1 %), see docs/training.md "Candidate ratio"
 loss:
+  visible: topk+motion   # moving pixels of the pair become one more visible region (doduo.train.motion)
   legacy_warp: false
   flow: 1.0
 optim:
-  steps: 3600
+  steps: 3000
   lr: 2.0e-4
   warmup_steps: 100
 out_dir: runs/default_mixed

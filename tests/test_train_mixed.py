@@ -52,14 +52,14 @@ def data(tmp_path_factory):
     return root
 
 
-def _run(root, name: str, device: str, amp: str, steps: int = 6):
+def _run(root, name: str, device: str, amp: str, steps: int = 6, extra: tuple = ()):
     cfg = load_config(None, [
         f"data.videos=[{root / 'moving.avi'}]", "data.interval_frames=[2, 6]", "data.base_size=[64, 80]",
         "data.crop_size=[48, 64]", "data.segments=quadrants", "data.batch_size=2", "model.backbone=tiny",
         "model.candidate_ratio=0.25", f"optim.steps={steps}", "optim.warmup_steps=1", f"out_dir={root / name}",
         "seed=3", f"amp={amp}", f"device={device}", "threads=1", "log_every=1", "progress=false",
         "synthetic.ratio=0.5", f"synthetic.photo_dirs=[{root / 'photos'}]", "synthetic.holdout_every=0",
-        "snapshot_every=3",
+        "snapshot_every=3", *extra,
     ])
     bb = TinyBackbone()
     torch.manual_seed(cfg.seed)
@@ -89,6 +89,11 @@ def _check(rows, before, net, root, name):
 def test_mixed_run_on_cpu(data):
     rows, before, net = _run(data, "cpu", "cpu", "bf16")
     _check(rows, before, net, data, "cpu")
+
+
+def test_mixed_run_with_moving_regions(data):
+    rows, before, net = _run(data, "motion", "cpu", "none", extra=("loss.visible=topk+motion", "data.segments=kmeans"))
+    _check(rows, before, net, data, "motion")
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA GPU on this machine")

@@ -79,7 +79,7 @@ class LossConfig:
     featuremetric: float = 1.0
     distance: float = 1.0
     smoothness: float = 0.0
-    visible: str = "topk"  # topk | none | cycle
+    visible: str = "topk"  # topk | topk+motion (moving pixels as one more region, beyond the paper) | none | cycle
     top_k: int = 2
     legacy_warp: bool = True  # the official 2x/(W-1)-1 warp normalization
     flow: float = 1.0  # supervised robust end-point error on synthetic batches (full-resolution + 1/8 flow)

@@ -5,11 +5,13 @@ keep the large static regions (road, grass, walls) and give small moving objects
 losses never see them. This module finds the source pixels that move *relative to the pair's global
 motion*, from the two frames of the pair only (no other frames, no labels):
 
-1. :func:`global_alignment`: a similarity transform source -> target from ORB matches + RANSAC
-   (falls back to phase correlation, then to the identity); this absorbs the independent random
-   crops of the two frames and, for a moving camera, the dominant camera motion;
+1. :func:`global_alignment`: a similarity (or, when it explains clearly more matches, a
+   homography) source -> target from ORB matches + RANSAC, falling back to phase correlation,
+   then to the identity; this absorbs the independent random crops of the two frames and, for a
+   moving camera, the dominant camera motion (parallax off the dominant plane is not absorbed);
 2. :func:`change_mask`: ``|source - aligned target|`` (max over channels, lightly blurred) above a
-   threshold, inside the overlap, cleaned by a morphological opening / closing;
+   threshold (raised adaptively on noisy pairs), inside the overlap, cleaned by a morphological
+   opening / closing;
 3. :func:`moving_mask`: a changed pixel is either the mover in the source or the place it moves to
    in the target (its "ghost": source background that the target's mover hides). The frame that
    holds the mover at a pixel is the one that differs more from the local *static* background,
@@ -48,15 +50,16 @@ def _plausible(m: np.ndarray) -> bool:
     return 0.5 < det < 2.0 and float(np.abs(m[2, :2]).max()) < 2e-3
 
 
-def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 15,
-                     model: str = "homography") -> tuple[np.ndarray, str]:
+def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 15, model: str = "homography",
+                     homography_gain: float = 1.1) -> tuple[np.ndarray, str]:
     """Global transform ``M`` (3x3) with ``M @ [x, y, 1]`` ~ the target pixel of source pixel (x, y).
 
     ORB features (1000 per frame), brute-force Hamming matching with cross-check, RANSAC (2 px):
-    a homography (``model="homography"``: planar scenes, camera rotation, crops) or a similarity
-    (``"similarity"``). A fit with fewer than ``min_inliers`` inliers or an implausible one falls
-    back to the similarity, then to a translation from phase correlation (response > 0.05), then
-    to the identity.
+    a similarity (rotation, scale, translation: the crops of a static camera, a panning / zooming
+    one), or with ``model="homography"`` a homography when it has at least ``homography_gain``
+    times the similarity's inliers (planar scenes seen from a moving camera). A fit with fewer than
+    ``min_inliers`` inliers or an implausible one falls back to a translation from phase
+    correlation (response > 0.05), then to the identity.
 
     Returns:
         ``(M [3, 3] float64, method)`` with method ``"homography"``, ``"similarity"``, ``"phase"`` or ``"identity"``.
@@ -70,13 +73,16 @@ def global_alignment(src: np.ndarray, dst: np.ndarray, min_inliers: int = 15,
         if len(matches) >= min_inliers:
             p0 = np.float32([k0[m.queryIdx].pt for m in matches])
             p1 = np.float32([k1[m.trainIdx].pt for m in matches])
+            a, inl_a = cv2.estimateAffinePartial2D(p0, p1, method=cv2.RANSAC, ransacReprojThreshold=2.0,
+                                                   maxIters=2000, confidence=0.995)
+            n_sim = 0 if a is None or inl_a is None else int(inl_a.sum())
             if model == "homography":
-                h, inl = cv2.findHomography(p0, p1, cv2.RANSAC, 2.0, maxIters=2000, confidence=0.995)
-                if h is not None and inl is not None and int(inl.sum()) >= min_inliers and _plausible(h):
+                h, inl_h = cv2.findHomography(p0, p1, cv2.RANSAC, 2.0, maxIters=2000, confidence=0.995)
+                n_hom = 0 if h is None or inl_h is None else int(inl_h.sum())
+                # the 8-dof model must explain clearly more matches than the 4-dof one
+                if n_hom >= max(min_inliers, int(np.ceil(homography_gain * n_sim))) and _plausible(h):
                     return h / h[2, 2], "homography"
-            a, inl = cv2.estimateAffinePartial2D(p0, p1, method=cv2.RANSAC, ransacReprojThreshold=2.0,
-                                                 maxIters=2000, confidence=0.995)
-            if a is not None and inl is not None and int(inl.sum()) >= min_inliers:
+            if n_sim >= min_inliers:
                 m = np.vstack([a, [0.0, 0.0, 1.0]])
                 if _plausible(m):
                     return m, "similarity"

@@ -16,8 +16,12 @@ from .losses import distance_consistency_loss, featuremetric_loss, photometric_l
 from .visible import cycle_consistency_mask, select_segments
 
 
+VISIBLE_MODES = ("topk", "topk+motion", "none", "cycle")
+
+
 def visible_region(cfg: LossConfig, corr_max: torch.Tensor, segs: Optional[torch.Tensor], flow: torch.Tensor,
-                   bwd_flow: Optional[torch.Tensor] = None) -> tuple[torch.Tensor, torch.Tensor]:
+                   bwd_flow: Optional[torch.Tensor] = None,
+                   moving: Optional[torch.Tensor] = None) -> tuple[torch.Tensor, torch.Tensor]:
     """Regions where the losses apply.
 
     Args:
@@ -26,16 +30,20 @@ def visible_region(cfg: LossConfig, corr_max: torch.Tensor, segs: Optional[torch
         segs: ``[B, N, H, W]`` one-hot source segments (needed for ``visible="topk"``).
         flow: ``[B, 2, H, W]`` forward flow.
         bwd_flow: ``[B, 2, H, W]`` backward flow (needed for ``visible="cycle"``).
+        moving: ``[B, H, W]`` moving-pixel mask (needed for ``visible="topk+motion"``, see
+            :mod:`doduo.train.motion`): carved out of the segments and added as one more region.
 
     Returns:
         ``(regions [B, K, H, W], union [B, H, W])``: the regions of the flow regularizer and the
         mask of the photometric / feature-metric losses.
     """
     b, _, h, w = flow.shape
-    if cfg.visible == "topk":
+    if cfg.visible in ("topk", "topk+motion"):
         if segs is None:
-            raise ValueError("loss.visible='topk' needs source segments; configure data.segments")
-        return select_segments(corr_max, segs, cfg.top_k)
+            raise ValueError(f"loss.visible={cfg.visible!r} needs source segments; configure data.segments")
+        if cfg.visible == "topk+motion" and moving is None:
+            raise ValueError("loss.visible='topk+motion' needs the moving-pixel mask of the pair")
+        return select_segments(corr_max, segs, cfg.top_k, moving=moving if cfg.visible == "topk+motion" else None)
     if cfg.visible == "none":
         union = flow.new_ones(b, h, w)
         return union[:, None], union
@@ -44,12 +52,13 @@ def visible_region(cfg: LossConfig, corr_max: torch.Tensor, segs: Optional[torch
             raise ValueError("loss.visible='cycle' needs the backward flow")
         union = cycle_consistency_mask(flow.detach(), bwd_flow.detach(), legacy=cfg.legacy_warp)
         return union[:, None], union
-    raise ValueError(f"unknown loss.visible {cfg.visible!r}; use topk, none or cycle")
+    raise ValueError(f"unknown loss.visible {cfg.visible!r}; use {', '.join(VISIBLE_MODES)}")
 
 
 def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: torch.Tensor, flow_low: torch.Tensor,
                    corr_max: torch.Tensor, segs: Optional[torch.Tensor], sem_src: Optional[torch.Tensor],
-                   sem_dst: Optional[torch.Tensor], bwd_flow: Optional[torch.Tensor] = None) -> dict[str, torch.Tensor]:
+                   sem_dst: Optional[torch.Tensor], bwd_flow: Optional[torch.Tensor] = None,
+                   moving: Optional[torch.Tensor] = None) -> dict[str, torch.Tensor]:
     """All loss terms (batch means) and their weighted sum under ``"loss"``.
 
     Args:
@@ -61,6 +70,7 @@ def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: 
         segs: ``[B, N, H, W]`` or None.
         sem_src, sem_dst: raw semantic tokens ``[B, C', h, w]`` (needed when featuremetric > 0).
         bwd_flow: ``[B, 2, H, W]`` for the cycle mask.
+        moving: ``[B, H, W]`` moving-pixel mask for ``visible="topk+motion"``.
 
     Returns:
         ``{"photometric", "featuremetric", "distance_consistency", "smoothness", "loss"}`` scalars;
@@ -68,7 +78,7 @@ def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: 
     """
     flow, flow_low = flow.float(), flow_low.float()
     src, dst = src.float(), dst.float()
-    regions, union = visible_region(cfg, corr_max, segs, flow, bwd_flow)
+    regions, union = visible_region(cfg, corr_max, segs, flow, bwd_flow, moving)
     terms = {
         "photometric": photometric_loss(warp(dst, flow, legacy=cfg.legacy_warp), src, union).mean(),
         "distance_consistency": distance_consistency_loss(flow, regions).mean(),

@@ -30,6 +30,7 @@ from .distributed import DistInfo, all_reduce_mean, barrier, cleanup, init_distr
 from .export import export_weights
 from .features import SemanticProvider
 from .metrics import MetricsLog
+from .motion import moving_masks_batch
 from .losses import flow_loss
 from .objective import compute_losses
 from .schedule import lr_factor
@@ -183,7 +184,7 @@ class Trainer:
         tok_d, _ = provider.tokens(batch["dst_key"], dst)
         ids = batch["seg"].to(dev)  # [B, H, W]
         need = [i for i, has in enumerate(batch["has_seg"].tolist()) if not has]
-        if need and self.cfg.loss.visible == "topk":
+        if need and self.cfg.loss.visible in ("topk", "topk+motion"):
             ids = ids.clone()
             ids[need] = provider.segments([batch["src_key"][i] for i in need], src01[need], tok_s[need],
                                           [entries[i] for i in need])
@@ -199,7 +200,9 @@ class Trainer:
                 bwd = model(dst, src, sem_src=tok_d if prior else None, sem_dst=tok_s if prior else None).flow
         sem_s = tok_s.transpose(1, 2).reshape(b, -1, h, w)  # [B, C', h, w]
         sem_d = tok_d.transpose(1, 2).reshape(b, -1, h, w)
-        terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd)
+        moving = moving_masks_batch(src01, dst01) if self.cfg.loss.visible == "topk+motion" else None  # [B, H, W]
+        terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd,
+                               moving)
         terms["synthetic"] = terms["loss"].new_tensor(0.0)
         return terms
 

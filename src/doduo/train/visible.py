@@ -3,6 +3,10 @@
 The network's cost volume says which source segments are likely visible in the target: each
 source cell's best (masked) correlation ``corr_max`` is nearest-upsampled to full resolution,
 averaged over each segment's pixels, and the ``k`` best segments are kept.
+
+Project extension (not in the paper): ``select_segments(..., moving=mask)`` adds the source pixels
+that move relative to the pair's global motion (:mod:`doduo.train.motion`) as one more region, so
+small movers that the built-in segments drop (pedestrians under the area cut) enter the losses.
 """
 from __future__ import annotations
 
