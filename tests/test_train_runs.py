@@ -23,27 +23,10 @@ from safetensors.torch import load_file
 SCRIPT = r'''
 import sys
 import torch
-from torch import nn
-from doduo.backbones.base import SemanticBackbone
+sys.path.insert(0, {tests!r})
+from fakes import TinyBackbone
 from doduo.models.doduo_net import DoduoNet
 from doduo.train import Trainer, load_config
-
-
-class TinyBackbone(SemanticBackbone):
-    name, embed_dim, patch_size = "tiny", 16, 8
-
-    def __init__(self):
-        super().__init__()
-        g = torch.Generator().manual_seed(0)
-        self.proj = nn.Conv2d(3, 16, 8, 8)
-        with torch.no_grad():
-            self.proj.weight.copy_(torch.randn(self.proj.weight.shape, generator=g) * 0.1)
-            self.proj.bias.zero_()
-        self.freeze()
-
-    def forward_grid(self, x, grid):
-        f = nn.functional.adaptive_avg_pool2d(self.proj(x), grid)  # [B, 16, h, w]
-        return f.flatten(2).transpose(1, 2)  # [B, h*w, 16]
 
 
 cfg = load_config(sys.argv[1], sys.argv[3:])
@@ -91,7 +74,7 @@ def workdir(tmp_path_factory) -> Path:
     for i in range(24):
         vw.write(tex[:, 2 * i:2 * i + 80])
     vw.release()
-    (root / "train.py").write_text(SCRIPT)
+    (root / "train.py").write_text(SCRIPT.replace("{tests!r}", repr(str(Path(__file__).parent))))
     return root
 
 
