@@ -36,7 +36,7 @@ loss:
   legacy_warp: false
   flow: 1.0
 optim:
-  steps: 3000
+  steps: 2400
   lr: 2.0e-4
   warmup_steps: 100
 out_dir: runs/default_mixed
