@@ -99,11 +99,11 @@ def test_cli_tapvid_and_resume(tmp_path, monkeypatch):
     calls = []
     real = runner.evaluate_video
 
-    def flaky(model, video, config, progress=False):
+    def flaky(model, video, config, progress=False, **kw):
         calls.append(video.name)
         if video.name == "pan-c" and len(calls) == 3:
             raise KeyboardInterrupt  # simulate a killed run
-        return real(model, video, config, progress)
+        return real(model, video, config, progress, **kw)
 
     monkeypatch.setattr(runner, "evaluate_video", flaky)
     args = ["eval", "tapvid", "--data", str(data), "--model", "dis", "--json", str(out), "--quiet"]
@@ -117,6 +117,40 @@ def test_cli_tapvid_and_resume(tmp_path, monkeypatch):
     assert list(res["per_video"]) == ["pan-a", "pan-b", "pan-c"]
     assert res["mean"]["delta_avg"] == 1.0 and res["mean"]["n_queries"] == 72
     assert not partial.exists()
+    # the predictions of all three videos, the two from before the interruption included
+    pred = runner.load_predictions(tmp_path / "res.tracks.npz")
+    assert list(pred) == ["pan-a", "pan-b", "pan-c"]
+    assert not (tmp_path / "res.tracks.npz.parts").exists()
+    with np.load(tmp_path / "res.tracks.npz") as z:
+        assert list(z["resolution"]) == [256, 256]
+
+
+def test_saved_predictions_rescore_to_the_same_metrics(tmp_path):
+    """The npz holds TAP-Vid-layout tracks/visibility that give the JSON's numbers with the official metric."""
+    from doduo.eval.metrics import compute_tapvid_metrics
+
+    entries = {"pan-a": translating_video(seed=0), "pan-b": translating_video(t=5, n=10, seed=3)}
+    data = _write(tmp_path, entries)
+    out, npz = tmp_path / "r.json", tmp_path / "preds" / "p.npz"
+    assert main(["eval", "tapvid", "--data", str(data), "--model", "dis", "--json", str(out), "--predictions", str(npz),
+                 "--quiet"]) == 0
+    res, pred = json.loads(out.read_text()), runner.load_predictions(npz)
+    assert list(pred) == ["pan-a", "pan-b"]
+    for name, entry in entries.items():
+        video, p = prepare_video(name, entry, "first", (256, 256)), pred[name]
+        n, t = video.occluded.shape
+        assert p["tracks"].shape == (n, t, 2) and p["visible"].shape == (n, t) and p["occluded"].dtype == bool
+        np.testing.assert_array_equal(p["visible"], ~p["occluded"])
+        np.testing.assert_array_equal(p["query_points"], video.query_points)
+        qt = np.round(video.query_points[:, 0]).astype(int)
+        assert p["visible"][np.arange(n), qt].all()  # the query frame is visible
+        m = compute_tapvid_metrics(video.query_points[None], video.occluded[None], video.target_points[None],
+                                   p["occluded"][None], p["tracks"][None], "first")
+        assert float(m["average_jaccard"][0]) == res["per_video"][name]["aj_honest"]  # exactly: float64 tracks
+        assert float(m["average_pts_within_thresh"][0]) == res["per_video"][name]["delta_avg"]
+    assert main(["eval", "tapvid", "--data", str(data), "--model", "zero", "--json", str(tmp_path / "z.json"),
+                 "--predictions", "none", "--quiet"]) == 0
+    assert not (tmp_path / "z.tracks.npz").exists()
 
 
 def test_cli_errors(tmp_path, capsys):

@@ -88,3 +88,83 @@ def test_read_ahead_match_frames_keeps_frame_order(video):
     b = track_video(DISFlow(), video, 2, pts, progress=False)
     assert seen == list(range(T))
     np.testing.assert_allclose(a.tracks, b.tracks)
+
+
+# --------------------------------------------------------------- in-memory videos, per-point queries
+def _pan_array() -> np.ndarray:
+    img = skimage.data.astronaut()
+    return np.stack([img[150 - VEL[1] * k:150 - VEL[1] * k + H, 150 - VEL[0] * k:150 - VEL[0] * k + W] for k in range(T)])
+
+
+def test_track_points_several_query_frames():
+    from doduo.track import track_points
+
+    video = _pan_array()  # [T, H, W, 3] uint8
+    xy = np.array([[40.0, 40.0], [80.0, 50.0], [60.0, 30.0], [70.0, 60.0]])
+    qt = np.array([0, 3, 3, 7])
+    res = track_points(DISFlow(), video, np.c_[qt, xy])
+    assert res.tracks.shape == (T, 4, 2) and res.visible.shape == (T, 4) and res.visible.dtype == bool
+    truth = xy[None] + (np.arange(T)[:, None] - qt[None])[..., None] * np.array(VEL)  # [T, N, 2], before and after
+    np.testing.assert_allclose(res.tracks[qt, np.arange(4)], xy)  # each point at its own query frame
+    assert res.visible[qt, np.arange(4)].all() and (res.fb_error[qt, np.arange(4)] == 0).all()
+    inside = np.all((truth > 8) & (truth < [W - 8, H - 8]), -1)
+    err = np.linalg.norm(res.tracks - truth, axis=-1)[inside]
+    assert np.median(err) < 0.5 and err.max() < 2.0
+    assert res.visible[inside].mean() > 0.9
+
+
+def test_track_points_tensor_video_and_errors():
+    import torch
+
+    from doduo.track import track_points
+
+    video = _pan_array()
+    q = np.array([[2, 50.0, 40.0], [5, 70.0, 45.0]])
+    a = track_points(DISFlow(), video, q, fb_threshold=None)
+    tensor = torch.from_numpy(video).permute(0, 3, 1, 2).float() / 255.0  # [T, 3, H, W] in [0, 1]
+    b = track_points(DISFlow(), tensor[None], torch.from_numpy(q)[None], fb_threshold=None)  # [1, T, ...] too
+    np.testing.assert_allclose(a.tracks, b.tracks, atol=1e-4)
+    assert np.isnan(a.fb_error[np.arange(T) != 2, 0]).all() and a.visible.all()
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        track_points(DISFlow(), tensor * 255.0, q)
+    with pytest.raises(ValueError, match="frame indices"):
+        track_points(DISFlow(), video, [[T, 1.0, 1.0]])
+    with pytest.raises(ValueError, match=r"\(t, x, y\)"):
+        track_points(DISFlow(), video, [[1.0, 1.0]])
+    with pytest.raises(ValueError, match=r"\[T, H, W, 3\]"):
+        track_points(DISFlow(), video[..., 0], q)
+
+
+class _SizeRecorder(DISFlow):
+    def __init__(self):
+        super().__init__()
+        self.sizes = set()
+
+    def predict_batch(self, src, dst, with_mask=False):
+        self.sizes.add(tuple(src.shape[-2:]))
+        return super().predict_batch(src, dst, with_mask=with_mask)
+
+
+def test_working_resolution_is_bounded_and_tracks_stay_in_video_pixels(video):
+    from doduo.track import track_points
+
+    model = _SizeRecorder()
+    pts = np.array([[40.0, 40.0], [80.0, 50.0]])
+    res = track_video(model, video, 0, pts, progress=False, max_side=64)
+    assert model.sizes == {(48, 64)} and model.max_side is None  # restored afterwards
+    truth = pts[:, None] + np.arange(T)[None, :, None] * np.array(VEL)
+    assert np.median(np.linalg.norm(res.tracks - truth, axis=-1)) < 1.0  # video pixels, not working pixels
+    model.sizes.clear()
+    track_points(model, _pan_array(), np.c_[[0, 4], pts], max_side=64)
+    assert model.sizes == {(48, 64)}
+    model.sizes.clear()
+    track_points(model, _pan_array(), np.c_[[0, 4], pts])  # no bound: the video's own size
+    assert model.sizes == {(H, W)}
+
+
+def test_cli_track_reports_working_resolution(tmp_path, video, capsys):
+    assert main(["track", str(video), "--grid", "2", "-o", str(tmp_path / "r"), "--model", "zero", "--overlay", "none"]) == 0
+    assert f"at a {W}x{H} working resolution" in capsys.readouterr().out  # smaller than the 256 default: as is
+    assert main(["track", str(video), "--grid", "2", "-o", str(tmp_path / "r"), "--model", "zero", "--overlay", "none",
+                 "--max-side", "64"]) == 0
+    assert "at a 64x48 working resolution" in capsys.readouterr().out

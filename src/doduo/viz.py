@@ -7,20 +7,61 @@ import cv2
 import numpy as np
 
 
-def flow_to_color(flow: np.ndarray, max_mag: Optional[float] = None) -> np.ndarray:
-    """Flow [2, H, W] (x, y) -> uint8 RGB [H, W, 3]: hue = direction, saturation = magnitude.
+# Segment lengths of the Middlebury flow colour wheel (Baker et al., "A Database and Evaluation
+# Methodology for Optical Flow", IJCV 2011): red->yellow, yellow->green, green->cyan, cyan->blue,
+# blue->magenta, magenta->red. The short segments keep perceptually similar hues close together.
+WHEEL_SEGMENTS = (15, 6, 4, 11, 13, 6)
 
-    ``max_mag`` sets the magnitude of full saturation (default: the 99th percentile).
+
+def color_wheel() -> np.ndarray:
+    """The Middlebury flow colour wheel: float RGB in [0, 255], ``[55, 3]``, starting at pure red.
+
+    Within each segment one channel ramps in ``floor(255 * i / n)`` steps (i = 0..n-1) while the
+    other stays at 255 (or 0): red -> yellow -> green -> cyan -> blue -> magenta -> back to red.
     """
-    fx, fy = flow[0].astype(np.float32), flow[1].astype(np.float32)
-    mag, ang = cv2.cartToPolar(fx, fy, angleInDegrees=True)
+    ramps = []
+    # (channel that changes, rising?) and the channel held at 255 for each segment
+    plan = ((1, True, 0), (0, False, 1), (2, True, 1), (1, False, 2), (0, True, 2), (2, False, 0))
+    for n, (ch, rising, full) in zip(WHEEL_SEGMENTS, plan):
+        seg = np.zeros((n, 3))
+        step = np.floor(255.0 * np.arange(n) / n)
+        seg[:, ch] = step if rising else 255.0 - step
+        seg[:, full] = 255.0
+        ramps.append(seg)
+    return np.concatenate(ramps)
+
+
+def flow_to_color(flow: np.ndarray, max_mag: Optional[float] = None) -> np.ndarray:
+    """Flow [2, H, W] (x, y) -> uint8 RGB [H, W, 3] in the standard Middlebury colour coding.
+
+    The direction picks the colour on :func:`color_wheel` (image axes, y down: +x red, +y
+    orange-yellow, -x cyan-blue, -y blue-violet) and the magnitude its saturation: zero flow is
+    white, ``max_mag`` the full colour; longer vectors keep the full colour darkened to 75 %, as in
+    the reference code. Non-finite vectors are black. ``max_mag`` defaults to the 99th percentile of
+    the finite magnitudes (the reference code uses the maximum; a percentile keeps a few wild
+    vectors from washing out the image).
+    """
+    fx, fy = flow[0].astype(np.float64), flow[1].astype(np.float64)
+    bad = ~(np.isfinite(fx) & np.isfinite(fy))
+    fx, fy = np.where(bad, 0.0, fx) + 0.0, np.where(bad, 0.0, fy) + 0.0  # + 0.0 turns -0.0 into 0.0
+    mag = np.hypot(fx, fy)
     if max_mag is None:
-        max_mag = float(np.percentile(mag, 99)) if mag.size else 1.0
-    hsv = np.empty(mag.shape + (3,), np.uint8)
-    hsv[..., 0] = (ang / 2).astype(np.uint8)  # OpenCV hue range is 0..180
-    hsv[..., 1] = np.clip(mag / max(max_mag, 1e-6) * 255, 0, 255).astype(np.uint8)
-    hsv[..., 2] = 255
-    return cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)
+        good = mag[~bad]
+        max_mag = float(np.percentile(good, 99)) if good.size else 1.0
+    rad = mag / max(max_mag, 1e-6)
+    wheel = color_wheel()
+    n = len(wheel)
+    # angle of the vector measured so that +x lands on wheel index 0 (red) and the index grows
+    # with the angle in image axes (+x -> +y -> -x -> -y)
+    pos = (np.arctan2(-fy, -fx) / np.pi + 1.0) / 2.0 * (n - 1)  # [0, n - 1]
+    k0 = np.floor(pos).astype(np.int64)
+    k1 = (k0 + 1) % n
+    frac = (pos - k0)[..., None]
+    col = ((1.0 - frac) * wheel[k0 % n] + frac * wheel[k1]) / 255.0  # [H, W, 3] in [0, 1]
+    inside = (rad <= 1.0)[..., None]
+    col = np.where(inside, 1.0 - rad[..., None] * (1.0 - col), col * 0.75)
+    col[bad] = 0.0
+    return np.round(255.0 * np.clip(col, 0.0, 1.0)).astype(np.uint8)
 
 
 def draw_matches(src: np.ndarray, dst: np.ndarray, p_src: np.ndarray, p_dst: np.ndarray,

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Optional
 
 SUMMARY_KEYS = ("aj_oracle", "aj_honest", "delta_avg", "oa_honest", "ad")
 
@@ -25,6 +26,8 @@ def register(subparsers) -> None:
     t.add_argument("--max-videos", type=int, default=None, help="evaluate only the first N videos")
     t.add_argument("--device", default="cpu")
     t.add_argument("--json", required=True, help="output JSON (per-video + mean); OUT.partial.json holds progress")
+    t.add_argument("--predictions", default=None,
+                   help="predicted tracks + visibility, TAP-Vid layout (.npz); default OUT.tracks.npz beside --json, 'none' to skip")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
     t.set_defaults(func=_tapvid)
 
@@ -59,7 +62,7 @@ def _tapvid(args: argparse.Namespace) -> int:
     import doduo
     from ..eval.protocol import ProtocolConfig
     from ..eval.resume import ResumeFile
-    from ..eval.runner import evaluate_tapvid, save_results
+    from ..eval.runner import evaluate_tapvid, remove_prediction_parts, save_results
 
     if args.resolution < 16:
         raise ValueError(f"--resolution must be >= 16, got {args.resolution}")
@@ -70,12 +73,26 @@ def _tapvid(args: argparse.Namespace) -> int:
     config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=fb, conf_threshold=args.conf_threshold,
                             backward=not args.no_backward)
     partial = _partial_path(args.json)
+    predictions = _predictions_path(args.json, args.predictions)
     res = evaluate_tapvid(model, args.data, config, (args.resolution, args.resolution), resume_path=partial,
-                          progress=not args.quiet, model_name=args.model, max_videos=args.max_videos)
+                          progress=not args.quiet, model_name=args.model, max_videos=args.max_videos,
+                          predictions_path=predictions)
     save_results(res, args.json)
     ResumeFile(partial, res["config"]).remove()
+    if predictions is not None:
+        remove_prediction_parts(predictions)
     print(json.dumps({k: round(res["mean"][k], 4) for k in SUMMARY_KEYS if k in res["mean"]}))
+    print(f"wrote {args.json}" + (f" and {predictions}" if predictions is not None else ""))
     return 0
+
+
+def _predictions_path(out: str, value) -> Optional[Path]:
+    if value is not None and value.lower() == "none":
+        return None
+    if value is not None:
+        return Path(value)
+    out = Path(out)
+    return out.with_name(out.stem + ".tracks.npz")
 
 
 def _export_castle(args: argparse.Namespace) -> int:

@@ -19,6 +19,9 @@ def register(subparsers) -> None:
     p.add_argument("--fb-threshold", type=float, default=4.0,
                    help="forward-backward visibility threshold, px at a 256-px longer side (default 4)")
     p.add_argument("--no-backward", action="store_true", help="skip the backward pass (faster; no occlusion estimate)")
+    p.add_argument("--max-side", type=int, default=None,
+                   help="longer side of the working resolution (default 256, as TAP-Vid's protocol; 0 = the video's own "
+                        "size, slow: cost grows faster than the pixel count); tracks are reported in video pixels")
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
     p.add_argument("--device", default="cpu")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -27,18 +30,26 @@ def register(subparsers) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     import doduo
-    from ..track import OverlayWriter, grid_points, load_points, save_tracks, track_video, video_info
+    from ..track import DEFAULT_MAX_SIDE, OverlayWriter, grid_points, load_points, save_tracks, track_video, video_info, working_side
 
     info = video_info(args.video)
     points = load_points(args.points) if args.points else grid_points(info["height"], info["width"], args.grid)
     model = doduo.load(args.model, device=args.device)
+    max_side = DEFAULT_MAX_SIDE if args.max_side is None else args.max_side
+    if max_side < 0:
+        raise ValueError(f"--max-side must be >= 0, got {max_side}")
+    if not args.quiet:
+        with working_side(model, max_side):
+            wh, ww = model.working_size(info["height"], info["width"])
+        print(f"tracking {len(points)} points of frame {args.query_frame} through {info['frames']} frames "
+              f"({info['width']}x{info['height']}) at a {ww}x{wh} working resolution", flush=True)
     out = Path(args.output)
     base = out.with_suffix("") if out.suffix in (".npz", ".csv") else out
     overlay_path = None if (args.overlay or "").lower() == "none" else Path(args.overlay or base.with_suffix(".mp4"))
     writer = OverlayWriter(overlay_path, info["fps"], len(points)) if overlay_path else None
     try:
         res = track_video(model, args.video, args.query_frame, points, fb_threshold=None if args.no_backward else args.fb_threshold,
-                          max_frames=args.max_frames, progress=not args.quiet, on_frame=writer)
+                          max_frames=args.max_frames, progress=not args.quiet, on_frame=writer, max_side=max_side)
     finally:
         if writer is not None:
             writer.close()

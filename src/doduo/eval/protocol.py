@@ -152,10 +152,31 @@ def score_video(video: TapVidVideo, pred: VideoPrediction, config: ProtocolConfi
     return out
 
 
-def evaluate_video(model: CorrespondenceModel, video: TapVidVideo, config: ProtocolConfig, progress: bool = False) -> dict:
-    """:func:`predict_video` then :func:`score_video`, with the wall time in ``seconds``."""
+def prediction_arrays(video: TapVidVideo, pred: VideoPrediction, config: ProtocolConfig) -> dict[str, np.ndarray]:
+    """One video's predictions in the TAP-Vid layout, ready for ``np.savez`` and for re-scoring.
+
+    Keys: ``query_points`` ``[N, 3]`` (t, y, x), ``tracks`` ``[N, T, 2]`` (x, y), both in pixels of
+    the evaluation raster (pixel i covers [i, i + 1), as ``compute_tapvid_metrics`` expects);
+    ``occluded`` / ``visible`` ``[N, T]`` bool, the model's own (honest) occlusion with the run's
+    thresholds; ``confidence`` and ``fb_error`` ``[N, T]`` (raw, to re-threshold). Frames the query
+    mode does not score (before the query frame in 'first' mode) hold the query point.
+    """
+    occ = honest_occlusion(video, pred, config.fb_threshold, config.conf_threshold)
+    return {"query_points": video.query_points.astype(np.float64), "tracks": pred.tracks.astype(np.float64),  # exact re-scoring
+            "occluded": occ, "visible": ~occ, "confidence": pred.confidence.astype(np.float32),
+            "fb_error": pred.fb_error.astype(np.float32)}
+
+
+def evaluate_video(model: CorrespondenceModel, video: TapVidVideo, config: ProtocolConfig, progress: bool = False,
+                   record: Optional[dict] = None) -> dict:
+    """:func:`predict_video` then :func:`score_video`, with the wall time in ``seconds``.
+
+    ``record``, when given, is filled with :func:`prediction_arrays` (the predictions themselves).
+    """
     start = time.perf_counter()
     pred = predict_video(model, video, config, progress=progress)
     scores = score_video(video, pred, config)
     scores["seconds"] = round(time.perf_counter() - start, 3)
+    if record is not None:
+        record.update(prediction_arrays(video, pred, config))
     return scores

@@ -1,11 +1,16 @@
-"""Point tracking through video files by direct query-frame matching (``doduo track``).
+"""Point tracking by direct query-frame matching: video files (``doduo track``) or in-memory videos.
 
->>> from doduo.track import track_video, grid_points, save_tracks
+>>> from doduo.track import track_video, track_points, grid_points, save_tracks
 >>> res = track_video(model, "clip.mp4", query_frame=0, points=grid_points(480, 640, 8))
+>>> res = track_points(model, video, queries)   # video [T, H, W, 3] / [T, 3, H, W], queries [N, 3] (t, x, y)
+>>> res.tracks, res.visible                     # [T, N, 2], [T, N]
 """
+from .h264 import H264Writer
 from .overlay import OverlayWriter
-from .tracker import DEFAULT_FB_THRESHOLD, TrackResult, save_tracks, track_video
+from .tracker import (DEFAULT_FB_THRESHOLD, DEFAULT_MAX_SIDE, PointTracks, TrackResult, save_tracks, track_points,
+                      track_video, working_side)
 from .video import grid_points, iter_frames, load_points, read_frame, video_info
 
-__all__ = ["track_video", "TrackResult", "save_tracks", "OverlayWriter", "grid_points", "load_points", "iter_frames",
-           "read_frame", "video_info", "DEFAULT_FB_THRESHOLD"]
+__all__ = ["track_video", "TrackResult", "save_tracks", "OverlayWriter", "H264Writer", "grid_points", "load_points", "iter_frames",
+           "read_frame", "video_info", "DEFAULT_FB_THRESHOLD", "DEFAULT_MAX_SIDE", "track_points", "PointTracks",
+           "working_side"]

@@ -1,4 +1,4 @@
-"""Overlay rendering for tracked points: streaming MP4/AVI writer, or a downscaled GIF."""
+"""Overlay rendering for tracked points: streaming H.264 MP4 (PyAV) or MJPG AVI (OpenCV), or a downscaled GIF."""
 from __future__ import annotations
 
 import os
@@ -8,6 +8,8 @@ from typing import Optional, Union
 import cv2
 import numpy as np
 from PIL import Image
+
+from .h264 import H264Writer
 
 
 def point_colors(n: int) -> np.ndarray:
@@ -20,7 +22,8 @@ class OverlayWriter:
     """Draws tracks on frames as they arrive; use as ``on_frame`` of :func:`doduo.tracking.track_video`.
 
     Visible points are filled discs with a short trail; points predicted occluded are small rings.
-    ``.mp4`` / ``.avi`` are written frame by frame (OpenCV); ``.gif`` keeps downscaled frames
+    ``.mp4`` is H.264 (yuv420p, browsers play it; :class:`~doduo.track.h264.H264Writer`) and ``.avi``
+    MJPG (OpenCV), both written frame by frame; ``.gif`` keeps downscaled frames
     (longer side ``gif_side``, every ``gif_step``-th frame) and is written by :meth:`close`.
 
     Args:
@@ -37,7 +40,7 @@ class OverlayWriter:
         self.fps, self.trail, self.gif_side, self.gif_step = float(fps or 25.0), trail, gif_side, max(1, gif_step)
         self.colors = point_colors(max(1, num_points))
         self.history: list[np.ndarray] = []
-        self.writer: Optional[cv2.VideoWriter] = None
+        self.writer: Optional[Union[cv2.VideoWriter, H264Writer]] = None
         self.gif_frames: list[Image.Image] = []
 
     def __call__(self, index: int, frame: np.ndarray, points: np.ndarray, visible: np.ndarray) -> None:
@@ -59,17 +62,23 @@ class OverlayWriter:
                     im = im.resize((round(im.width * s), round(im.height * s)), Image.BILINEAR)
                 self.gif_frames.append(im)
             return
+        if self.path.suffix.lower() == ".mp4":
+            if self.writer is None:
+                self.writer = H264Writer(self.path, self.fps)
+            self.writer.write(img)
+            return
         if self.writer is None:
-            fourcc = cv2.VideoWriter_fourcc(*("mp4v" if self.path.suffix.lower() == ".mp4" else "MJPG"))
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = cv2.VideoWriter(str(self.path), fourcc, self.fps, (img.shape[1], img.shape[0]))
+            self.writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"MJPG"), self.fps, (img.shape[1], img.shape[0]))
             if not self.writer.isOpened():
-                raise RuntimeError(f"OpenCV cannot write {self.path}; try .avi or .gif")
+                raise RuntimeError(f"OpenCV cannot write {self.path}; try .mp4 or .gif")
         self.writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
 
     def close(self) -> None:
         """Finish the file."""
-        if self.writer is not None:
+        if isinstance(self.writer, H264Writer):
+            self.writer.close()
+        elif self.writer is not None:
             self.writer.release()
         if self.gif_frames:
             self.path.parent.mkdir(parents=True, exist_ok=True)

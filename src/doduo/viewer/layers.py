@@ -23,7 +23,7 @@ class Layers:
     """Overlay images [H, W, 3] uint8 and their scales.
 
     Attributes:
-        flow: flow colour (hue = direction, saturation = magnitude, full at ``flow_max`` px).
+        flow: flow colour (Middlebury colour wheel: direction = colour, white = zero, full at ``flow_max`` px).
         warped: the target warped into the source frame with the forward flow (black = outside).
         fb: forward-backward error ``|f(p) + b(p + f(p))|``, magma colour map, white-hot at ``fb_max`` px.
         flow_max, fb_max: the magnitudes of full colour, in pixels.
