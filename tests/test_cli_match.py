@@ -19,6 +19,9 @@ def test_match_writes_all_outputs(tmp_path, official_ckpt, capsys):
     Image.fromarray(np.roll(img, 5, axis=1)).save(tmp_path / "b.jpg")
     out = tmp_path / "out"
     assert main(["match", str(tmp_path / "a.png"), str(tmp_path / "b.jpg"), "-o", str(out), "--model", str(official_ckpt)]) == 0
+    captured = capsys.readouterr()
+    assert "(one network pass)" in captured.err and "inference took" in captured.err  # status while it works
+    assert json.loads(captured.out) == json.loads((out / "summary.json").read_text())  # stdout: the summary only
     summary = json.loads((out / "summary.json").read_text())
     assert summary["size"] == [128, 160]
     flow = np.load(out / "flow.npy")

@@ -1,6 +1,9 @@
 """The TAP-Vid protocol and `doduo eval tapvid` on small pickles in the official format."""
 import json
+import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -184,3 +187,98 @@ def test_match_frames_with_read_ahead_gives_same_results():
     assert model.batches > 0
     for k in ("aj_oracle", "aj_honest", "delta_avg", "ad", "oa_honest"):
         assert a[k] == pytest.approx(b[k], abs=1e-9), k
+
+
+# ----------------------------------------------------------------- sharded / distributed runs
+def _without_seconds(obj):
+    """The results JSON less its wall times (the only thing that differs between runs)."""
+    if isinstance(obj, dict):
+        return {k: _without_seconds(v) for k, v in obj.items() if k != "seconds"}
+    return obj
+
+
+def _tiny_set(tmp_path, n=3):
+    return _write(tmp_path, {f"pan-{k}": translating_video(t=4, n=8, seed=k) for k in range(n)})
+
+
+def _cli_config():
+    return ProtocolConfig(query_mode="first", fb_threshold=4.0, conf_threshold=None, backward=True)  # the CLI's defaults
+
+
+def test_shards_cover_the_videos_and_merge_in_run_order():
+    names = [f"v{k}" for k in range(7)]
+    shards = [runner.shard_names(names, r, 3) for r in range(3)]
+    assert sorted(sum(shards, [])) == sorted(names) and shards[0] == ["v0", "v3", "v6"]
+    config = {"videos": names}
+    parts = [runner.ShardResult(config, {n: {"x": float(i)} for i, n in enumerate(names) if n in s}, {}) for s in shards]
+    res, _ = runner.merge_shards(parts[::-1])
+    assert list(res["per_video"]) == names and res["mean"]["x"] == 3.0
+    with pytest.raises(ValueError, match="in no shard"):
+        runner.merge_shards(parts[:2])
+    with pytest.raises(ValueError):
+        runner.shard_names(names, 3, 3)
+
+
+def test_world_from_env():
+    from doduo.eval.distributed import device_for, world_from_env
+
+    assert not world_from_env({}).distributed
+    w = world_from_env({"RANK": "3", "WORLD_SIZE": "4", "LOCAL_RANK": "1"})
+    assert (w.rank, w.size, w.local_rank, w.distributed) == (3, 4, 1, True)
+    assert device_for("cuda", w) == "cuda:1" and device_for("cpu", w) == "cpu"
+    with pytest.raises(ValueError):
+        world_from_env({"RANK": "2", "WORLD_SIZE": "2"})
+
+
+def test_single_process_resumes_a_sharded_run(tmp_path, monkeypatch):
+    """Finished videos of any rank's sidecar are reused, whatever the number of processes now."""
+    data = _tiny_set(tmp_path)
+    out = tmp_path / "r.json"
+    runner.evaluate_shard(ZeroFlow(), data, _cli_config(), resume_path=tmp_path / "r.partial.rank0.json", progress=False,
+                          model_name="zero", predictions_path=tmp_path / "r.tracks.npz", rank=0, world_size=2)
+    calls = []
+    real = runner.evaluate_video
+
+    def counted(model, video, config, progress=False, **kw):
+        calls.append(video.name)
+        return real(model, video, config, progress, **kw)
+
+    monkeypatch.setattr(runner, "evaluate_video", counted)
+    assert main(["eval", "tapvid", "--data", str(data), "--model", "zero", "--json", str(out), "--quiet"]) == 0
+    assert calls == ["pan-1"]  # rank 0 of 2 had done pan-0 and pan-2
+    assert list(runner.load_predictions(tmp_path / "r.tracks.npz")) == ["pan-0", "pan-1", "pan-2"]
+    assert not list(tmp_path.glob("r.partial*")) and not (tmp_path / "r.tracks.npz.parts").exists()
+    assert main(["eval", "tapvid", "--data", str(data), "--model", "zero", "--json", str(tmp_path / "s.json"), "--quiet"]) == 0
+    assert _without_seconds(json.loads(out.read_text())) == _without_seconds(json.loads((tmp_path / "s.json").read_text()))
+
+
+def test_torchrun_two_processes_merge_equals_single_process(tmp_path):
+    """`torchrun --nproc_per_node 2 -m doduo eval tapvid` (2 CPU processes, gloo): the same JSON and npz."""
+    data = _tiny_set(tmp_path)
+    args = ["eval", "tapvid", "--data", str(data), "--model", "zero", "--quiet", "--json"]
+    assert main(args + [str(tmp_path / "single.json")]) == 0
+    # a killed distributed run whose rank 1 had finished its video (pan-1): its sidecar and part are left
+    runner.evaluate_shard(ZeroFlow(), data, _cli_config(), resume_path=tmp_path / "multi.partial.rank1.json", progress=False,
+                          model_name="zero", predictions_path=tmp_path / "multi.tracks.npz", rank=1, world_size=2)
+    side = tmp_path / "multi.partial.rank1.json"
+    stored = json.loads(side.read_text())
+    stored["items"]["pan-1"]["seconds"] = 12345.0  # marks the stored result: reused, not recomputed
+    side.write_text(json.dumps(stored))
+    launcher = ("RANK", "WORLD_SIZE", "LOCAL_RANK", "MASTER_ADDR", "MASTER_PORT")  # not those of an outer launch
+    env = {k: v for k, v in os.environ.items() if k not in launcher} | {"OMP_NUM_THREADS": "1"}
+    proc = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                           "-m", "doduo", *args, str(tmp_path / "multi.json")],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "3 videos from 2 processes" in proc.stdout
+    single, multi = (json.loads((tmp_path / f"{k}.json").read_text()) for k in ("single", "multi"))
+    assert list(multi["per_video"]) == ["pan-0", "pan-1", "pan-2"]
+    assert _without_seconds(multi) == _without_seconds(single)
+    assert multi["per_video"]["pan-1"]["seconds"] == 12345.0
+    a, b = runner.load_predictions(tmp_path / "single.tracks.npz"), runner.load_predictions(tmp_path / "multi.tracks.npz")
+    assert list(a) == list(b)
+    for name in a:
+        assert a[name].keys() == b[name].keys()
+        for key in a[name]:
+            np.testing.assert_array_equal(a[name][key], b[name][key])
+    assert not list(tmp_path.glob("multi.partial*")) and not (tmp_path / "multi.tracks.npz.parts").exists()

@@ -139,10 +139,19 @@ class CorrespondenceModel:
         The default samples the dense flow; models with a coarse grid override it with a sparse path.
         """
         p = _points_tensor(points)
-        res = self.predict(src, dst)
-        flow = res.flow[:1]
+        return self.match_from(self.predict(src, dst), p)
+
+    @torch.no_grad()
+    def match_from(self, result: FlowResult, points) -> MatchResult:
+        """The matches :meth:`match` gives, from a :meth:`predict` result of the same pair (no new pass).
+
+        For writing several outputs of one pair (dense flow and sampled matches) from one network
+        pass. The default samples the dense flow at the points.
+        """
+        p = _points_tensor(points)
+        flow = result.flow[:1]
         f = sample(flow, p[None].to(flow.device), mode="bilinear")[0].cpu()  # [N, 2]
-        conf = self._sample_confidence(res, p)
+        conf = self._sample_confidence(result, p)
         return MatchResult(points=p + f, confidence=conf)
 
     def _sample_confidence(self, res: FlowResult, p: torch.Tensor) -> torch.Tensor:

@@ -129,6 +129,24 @@ class DoduoModel(CorrespondenceModel):
         return next(self._match_iter(a[:1], iter([b[:1]]), p))
 
     @torch.no_grad()
+    def match_from(self, result: FlowResult, points) -> MatchResult:
+        """:meth:`match`'s sparse path on a :meth:`predict` result of the same pair (no network run).
+
+        Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
+        :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
+        """
+        if result.flow_low is None or result.confidence is None:
+            return super().match_from(result, points)
+        p = _points_tensor(points)
+        h, w = result.flow.shape[-2:]
+        size = tuple(result.working_size) if result.working_size is not None else (h, w)
+        dev = result.flow_low.device
+        q = full_to_low_coords(self._points_to_work(p, (h, w), size).to(dev), STRIDE)[None]  # [1, N, 2] grid coords
+        f = sample(result.flow_low[:1].float(), q, mode="bilinear", padding="border")[0]  # [N, 2] input pixels
+        conf = sample(result.confidence[:1, None].float(), q, mode="nearest", padding="border")[0, :, 0]  # [N]
+        return MatchResult(points=(p.to(dev) + f).cpu(), confidence=conf.clamp(0, 1).cpu())
+
+    @torch.no_grad()
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
         """Match query points of one frame against many frames, reusing the query frame's work.
 
@@ -138,21 +156,51 @@ class DoduoModel(CorrespondenceModel):
         p = _points_tensor(points)
         yield from self._match_iter(to_batch(query)[:1], (to_batch(f)[:1] for f in frames), p)
 
-    def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor) -> Iterator[MatchResult]:
+    @torch.no_grad()
+    def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
+                                   points) -> Iterator[tuple[MatchResult, MatchResult]]:
+        """:meth:`match_frames` plus the backward check, one network pass per (query, frame) pair.
+
+        Yields ``(forward, backward)`` per frame: ``forward`` as :meth:`match_frames`; ``backward``
+        the matches of the forward predictions back into the query frame, equal (to float rounding)
+        to ``match(frame, query, forward.points)``. Each frame is encoded once and both directions
+        come from one transformer pass (it is symmetric in its two inputs), where the separate
+        backward :meth:`match` would encode both images again and rerun the transformer.
+        """
+        p = _points_tensor(points)
+        yield from self._match_iter(to_batch(query)[:1], (to_batch(f)[:1] for f in frames), p, backward=True)
+
+    def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         h, w = q01.shape[-2:]
         size = self.working_size(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)
         scale = torch.tensor([w / size[1], h / size[0]], device=self.device)
+        p_dev = p.to(self.device)
         pending: list[torch.Tensor] = []
 
-        def flush() -> Iterator[MatchResult]:
+        def flush() -> Iterator:
             batch = torch.cat(pending, 0)
             pending.clear()
-            out = self._pair(qs.expand(batch.shape[0]), self._encode(batch), upsample=False)
-            f, conf = self._sparse(out, pw[None].expand(batch.shape[0], -1, -1))
-            for i in range(batch.shape[0]):
-                yield MatchResult(points=(p.to(self.device) + f[i] * scale).cpu(), confidence=conf[i].clamp(0, 1).cpu())
+            n = batch.shape[0]
+            fs = self._encode(batch)
+            if backward:
+                with self._autocast():
+                    out, back = self.net.match_states(qs.expand(n), fs, upsample=False, bidirectional=True)
+            else:
+                out = self._pair(qs.expand(n), fs, upsample=False)
+            f, conf = self._sparse(out, pw[None].expand(n, -1, -1))
+            pred = p_dev[None] + f * scale  # [n, N, 2] input pixels of the frames
+            if backward:
+                pred_work = torch.stack([self._points_to_work(x, (h, w), size) for x in pred])  # [n, N, 2]
+                fb, conf_b = self._sparse(back, pred_work)
+                returned = pred + fb * scale  # [n, N, 2] input pixels of the query frame
+            for i in range(n):
+                fwd = MatchResult(points=pred[i].cpu(), confidence=conf[i].clamp(0, 1).cpu())
+                if backward:
+                    yield fwd, MatchResult(points=returned[i].cpu(), confidence=conf_b[i].clamp(0, 1).cpu())
+                else:
+                    yield fwd
 
         for frame in frames:
             if tuple(frame.shape[-2:]) != (h, w):

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import glob
 import json
+import re
 from pathlib import Path
 from typing import Optional
 
@@ -14,7 +16,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("eval", help="evaluate models (TAP-Vid protocol, offline benchmarks)")
     sub = p.add_subparsers(dest="eval_command", metavar="SUITE")
 
-    t = sub.add_parser("tapvid", help="TAP-Vid protocol on a TAP-Vid pickle (resumable)")
+    t = sub.add_parser("tapvid", help="TAP-Vid protocol on a TAP-Vid pickle (resumable; torchrun shards it)")
     t.add_argument("--data", required=True, help="TAP-Vid pickle (tapvid_davis.pkl layout or a list of videos)")
     t.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
     t.add_argument("--query-mode", choices=("first", "strided"), default="first")
@@ -25,7 +27,9 @@ def register(subparsers) -> None:
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
     t.add_argument("--max-videos", type=int, default=None, help="evaluate only the first N videos")
     t.add_argument("--device", default="cpu")
-    t.add_argument("--json", required=True, help="output JSON (per-video + mean); OUT.partial.json holds progress")
+    t.add_argument("--json", required=True,
+                   help="output JSON (per-video + mean); OUT.partial.json holds progress (OUT.partial.rankR.json under "
+                        "torchrun, which shards the videos over its processes)")
     t.add_argument("--predictions", default=None,
                    help="predicted tracks + visibility, TAP-Vid layout (.npz); default OUT.tracks.npz beside --json, 'none' to skip")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -53,36 +57,61 @@ def register(subparsers) -> None:
     p.set_defaults(func=lambda args: p.print_help() or 2)
 
 
-def _partial_path(out: str) -> Path:
+def _partial_path(out: str, rank: Optional[int] = None) -> Path:
+    """The resume sidecar: ``OUT.partial.json``, or ``OUT.partial.rank{R}.json`` for a process of a distributed run."""
     out = Path(out)
-    return out.with_name(out.stem + ".partial.json")
+    return out.with_name(out.stem + (".partial.json" if rank is None else f".partial.rank{rank}.json"))
+
+
+def _sidecars(out: str) -> list[Path]:
+    """Every resume sidecar of ``OUT`` there is (single-process and per-rank), whichever run left it."""
+    out = Path(out)
+    found = [p for p in out.parent.glob(glob.escape(out.stem) + ".partial*.json")
+             if p.name == out.stem + ".partial.json" or re.fullmatch(re.escape(out.stem) + r"\.partial\.rank\d+\.json", p.name)]
+    return sorted(found)
 
 
 def _tapvid(args: argparse.Namespace) -> int:
     import doduo
+    from ..eval.distributed import Group, device_for, world_from_env
     from ..eval.protocol import ProtocolConfig
-    from ..eval.resume import ResumeFile
-    from ..eval.runner import evaluate_tapvid, remove_prediction_parts, save_results
+    from ..eval.runner import evaluate_shard, merge_shards, remove_prediction_parts, save_predictions, save_results
 
     if args.resolution < 16:
         raise ValueError(f"--resolution must be >= 16, got {args.resolution}")
     if not Path(args.data).is_file():
         raise FileNotFoundError(f"TAP-Vid file not found: {args.data}")
-    model = doduo.load(args.model, device=args.device)
+    world = world_from_env()
+    model = doduo.load(args.model, device=device_for(args.device, world))
     fb = None if args.no_backward else args.fb_threshold
     config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=fb, conf_threshold=args.conf_threshold,
                             backward=not args.no_backward)
-    partial = _partial_path(args.json)
+    partial = _partial_path(args.json, world.rank if world.distributed else None)
     predictions = _predictions_path(args.json, args.predictions)
-    res = evaluate_tapvid(model, args.data, config, (args.resolution, args.resolution), resume_path=partial,
-                          progress=not args.quiet, model_name=args.model, max_videos=args.max_videos,
-                          predictions_path=predictions)
-    save_results(res, args.json)
-    ResumeFile(partial, res["config"]).remove()
-    if predictions is not None:
-        remove_prediction_parts(predictions)
+    resolution = (args.resolution, args.resolution)
+    with Group(world) as group:
+        shard = evaluate_shard(model, args.data, config, resolution, resume_path=partial,
+                               progress=not args.quiet and world.rank == 0, model_name=args.model,
+                               max_videos=args.max_videos, predictions_path=predictions, rank=world.rank,
+                               world_size=world.size, resume_from=_sidecars(args.json))
+        shards = group.gather(shard)  # rank 0: every shard; the others: None
+        if world.rank == 0:
+            res, preds = merge_shards(shards)
+            save_results(res, args.json)
+            if predictions is not None:
+                save_predictions(predictions, preds, resolution)
+        group.barrier()  # the merged files are written: the sidecars and parts can go
+        partial.unlink(missing_ok=True)
+        if world.rank == 0:
+            for other in _sidecars(args.json):
+                other.unlink(missing_ok=True)
+        if predictions is not None:
+            remove_prediction_parts(predictions)
+    if world.rank != 0:
+        return 0
     print(json.dumps({k: round(res["mean"][k], 4) for k in SUMMARY_KEYS if k in res["mean"]}))
-    print(f"wrote {args.json}" + (f" and {predictions}" if predictions is not None else ""))
+    print(f"wrote {args.json}" + (f" and {predictions}" if predictions is not None else "")
+          + (f" ({len(res['per_video'])} videos from {world.size} processes)" if world.distributed else ""))
     return 0
 
 

@@ -54,12 +54,21 @@ def match_with_backward(
         query_image: the query frame (any :mod:`doduo.io` image).
         frames: iterable of frames of the same size (consumed lazily, one at a time).
         points: ``[N, 2]`` (x, y) query points in doduo pixel coordinates.
-        backward: also match each prediction back into the query frame (doubles the cost).
+        backward: also match each prediction back into the query frame. Models with
+            ``match_frames_with_backward`` (Doduo) get both directions from one pass per pair;
+            others run a second ``match`` per frame.
 
     Yields:
         One :class:`FrameMatches` per frame.
     """
     points = np.asarray(points, dtype=np.float32).reshape(-1, 2)
+    if backward and points.shape[0] and hasattr(model, "match_frames_with_backward"):
+        # one network pass per (query, frame) pair gives both directions
+        for res, back in model.match_frames_with_backward(query_image, frames, points):
+            err = np.linalg.norm(back.points.detach().cpu().numpy() - points, axis=-1)
+            yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
+                               confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=err)
+        return
     frames = iter(frames)
     pending: list = []
 

@@ -12,8 +12,9 @@ import json
 import os
 import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Union
+from typing import Optional, Sequence, Union
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -37,6 +38,121 @@ def mean_scores(per_video: dict[str, dict]) -> dict[str, float]:
     return out
 
 
+@dataclass
+class ShardResult:
+    """One process's share of a run (see :func:`evaluate_shard`).
+
+    Attributes:
+        config: the run's description (the same in every shard; no rank in it).
+        per_video: ``{name: scores}`` of this shard's videos, in run order.
+        predictions: ``{name: prediction_arrays}`` of the same videos (empty without ``predictions_path``).
+    """
+
+    config: dict
+    per_video: dict[str, dict]
+    predictions: dict[str, dict]
+
+
+def shard_names(names: Sequence[str], rank: int, world_size: int) -> list[str]:
+    """The videos process ``rank`` of ``world_size`` evaluates: every ``world_size``-th, from ``rank``.
+
+    Round robin, so neighbouring videos (often of similar length) spread over the processes.
+    """
+    if world_size < 1 or not 0 <= rank < world_size:
+        raise ValueError(f"rank {rank} is not in [0, {world_size})")
+    return list(names)[rank::world_size]
+
+
+def evaluate_shard(
+    model: CorrespondenceModel,
+    data: Union[str, os.PathLike, dict],
+    config: Optional[ProtocolConfig] = None,
+    resolution: tuple[int, int] = (256, 256),
+    resume_path: Optional[Union[str, os.PathLike]] = None,
+    progress: bool = True,
+    model_name: str = "",
+    max_videos: Optional[int] = None,
+    predictions_path: Optional[Union[str, os.PathLike]] = None,
+    rank: int = 0,
+    world_size: int = 1,
+    resume_from: Sequence[Union[str, os.PathLike]] = (),
+) -> ShardResult:
+    """Evaluate the videos of one shard (:func:`shard_names`); arguments as :func:`evaluate_tapvid`.
+
+    ``resume_path`` is this shard's own sidecar. ``resume_from`` names further sidecars (other
+    ranks', or those of a run with another number of processes) whose finished videos of the same
+    config are reused too, so a run resumes whatever the number of processes before and now.
+    """
+    config = config or ProtocolConfig()
+    if isinstance(data, (str, os.PathLike)):
+        source = str(Path(data).resolve())
+        data = load_tapvid_pickle(data)
+    else:
+        source = "<in-memory>"
+    names = list(data)[: max_videos or None]
+    run_config = {"model": model_name, "data": source, "resolution": list(resolution), "videos": names,
+                  **{k: (list(map(list, v)) if k == "gap_buckets" else v) for k, v in vars(config).items()}}
+    store = ResumeFile(resume_path, run_config) if resume_path else None
+    done: dict[str, dict] = {}
+    for other in resume_from:
+        if resume_path is None or Path(other).resolve() != Path(resume_path).resolve():
+            done.update(ResumeFile(other, run_config).items)
+    if store is not None:
+        done.update(store.items)
+    resumable = store is not None
+    tag = json.dumps(json.loads(json.dumps(run_config)), sort_keys=True)  # parts from another config are not reused
+    parts = _parts_dir(predictions_path) if (predictions_path is not None and resumable) else None
+    index = {name: i for i, name in enumerate(names)}
+    mine = shard_names(names, rank, world_size)
+    per_video: dict[str, dict] = {}
+    predictions: dict[str, dict] = {}
+    for name in tqdm(mine, desc="tapvid" if world_size == 1 else f"tapvid rank {rank}/{world_size}", unit="video",
+                     disable=not progress):
+        part = parts / f"{index[name]}.npz" if parts is not None else None
+        if name in done:
+            record = None if predictions_path is None else _read_part(part, tag)
+            if predictions_path is None or record is not None:
+                per_video[name] = done[name]
+                if record is not None:
+                    predictions[name] = record
+                if store is not None and name not in store:
+                    store.add(name, done[name])  # taken over from another shard's sidecar
+                continue  # else: scores without predictions (an older run): evaluate again
+        video = prepare_video(name, data[name], config.query_mode, resolution)
+        if predictions_path is None:
+            per_video[name] = evaluate_video(model, video, config, progress=progress)
+        else:
+            record = {}
+            per_video[name] = evaluate_video(model, video, config, progress=progress, record=record)
+            predictions[name] = record
+            if part is not None:
+                _write_npz_atomic(part, {**record, "config": np.array(tag)})
+        if store is not None:
+            store.add(name, per_video[name])
+    return ShardResult(config=run_config, per_video=per_video, predictions=predictions)
+
+
+def merge_shards(shards: Sequence[ShardResult]) -> tuple[dict, dict[str, dict]]:
+    """Results ``{"config", "per_video", "mean"}`` and predictions of a whole run from its shards.
+
+    Videos come in the run's order whatever the sharding, so the merge of any number of shards
+    equals a single-process run (the per-video wall times aside).
+    """
+    if not shards:
+        raise ValueError("no shards to merge")
+    run_config = shards[0].config
+    if any(s.config != run_config for s in shards[1:]):
+        raise ValueError("the shards come from runs with different configs")
+    scores = {k: v for s in shards for k, v in s.per_video.items()}
+    preds = {k: v for s in shards for k, v in s.predictions.items()}
+    missing = [n for n in run_config["videos"] if n not in scores]
+    if missing:
+        raise ValueError(f"{len(missing)} videos are in no shard, e.g. {missing[0]!r}")
+    per_video = {n: scores[n] for n in run_config["videos"]}
+    predictions = {n: preds[n] for n in run_config["videos"] if n in preds}
+    return {"config": run_config, "per_video": per_video, "mean": mean_scores(per_video)}, predictions
+
+
 def evaluate_tapvid(
     model: CorrespondenceModel,
     data: Union[str, os.PathLike, dict],
@@ -47,8 +163,9 @@ def evaluate_tapvid(
     model_name: str = "",
     max_videos: Optional[int] = None,
     predictions_path: Optional[Union[str, os.PathLike]] = None,
+    resume_from: Sequence[Union[str, os.PathLike]] = (),
 ) -> dict:
-    """Run the TAP-Vid protocol on every video.
+    """Run the TAP-Vid protocol on every video (one process; :mod:`doduo.eval.distributed` shards it).
 
     Args:
         model: the model to evaluate.
@@ -63,49 +180,18 @@ def evaluate_tapvid(
             module docstring). With ``resume_path``, each video's predictions are kept in the folder
             ``<predictions_path>.parts`` as it finishes, so a resumed run still saves them all;
             :func:`remove_prediction_parts` deletes that folder.
+        resume_from: further sidecars to reuse finished videos from (see :func:`evaluate_shard`).
 
     Returns:
         ``{"config": ..., "per_video": {name: scores}, "mean": scores}`` (see
         :func:`doduo.eval.protocol.score_video` for the keys).
     """
-    config = config or ProtocolConfig()
-    if isinstance(data, (str, os.PathLike)):
-        source = str(Path(data).resolve())
-        data = load_tapvid_pickle(data)
-    else:
-        source = "<in-memory>"
-    names = list(data)[: max_videos or None]
-    run_config = {"model": model_name, "data": source, "resolution": list(resolution), "videos": names,
-                  **{k: (list(map(list, v)) if k == "gap_buckets" else v) for k, v in vars(config).items()}}
-    store = ResumeFile(resume_path, run_config) if resume_path else None
-    tag = json.dumps(json.loads(json.dumps(run_config)), sort_keys=True)  # parts from another config are not reused
-    parts = _parts_dir(predictions_path) if (predictions_path is not None and store is not None) else None
-    per_video: dict[str, dict] = {}
-    predictions: dict[str, dict] = {}
-    for i, name in enumerate(tqdm(names, desc="tapvid", unit="video", disable=not progress)):
-        part = parts / f"{i}.npz" if parts is not None else None
-        if store is not None and name in store:
-            if predictions_path is None:
-                per_video[name] = store.items[name]
-                continue
-            record = _read_part(part, tag)
-            if record is not None:
-                per_video[name], predictions[name] = store.items[name], record
-                continue  # else: scores without predictions (an older run): evaluate again
-        video = prepare_video(name, data[name], config.query_mode, resolution)
-        if predictions_path is None:
-            per_video[name] = evaluate_video(model, video, config, progress=progress)
-        else:
-            record: dict = {}
-            per_video[name] = evaluate_video(model, video, config, progress=progress, record=record)
-            predictions[name] = record
-            if part is not None:
-                _write_npz_atomic(part, {**record, "config": np.array(tag)})
-        if store is not None:
-            store.add(name, per_video[name])
+    shard = evaluate_shard(model, data, config, resolution, resume_path, progress, model_name, max_videos,
+                           predictions_path, resume_from=resume_from)
+    results, predictions = merge_shards([shard])
     if predictions_path is not None:
         save_predictions(predictions_path, predictions, resolution)
-    return {"config": run_config, "per_video": per_video, "mean": mean_scores(per_video)}
+    return results
 
 
 def _parts_dir(predictions_path: Union[str, os.PathLike]) -> Path:
