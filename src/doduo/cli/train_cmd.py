@@ -24,9 +24,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     pl.add_argument("--smooth", type=int, default=1, help="moving-average window (log rows)")
     pl.set_defaults(func=_plot)
 
-    e = subparsers.add_parser("train-export", help="export a run's last checkpoint to .safetensors + .json")
+    e = subparsers.add_parser("train-export", help="export a run's last checkpoint (or a snapshot) to .safetensors + .json")
     e.add_argument("run", help="run folder (holds config.yaml and last.pt)")
     e.add_argument("-o", "--out", required=True, help="output .safetensors path")
+    e.add_argument("--snapshot", help="export this snapshot of the run (snapshots/step_XXXXXX.safetensors) instead of last.pt")
+    e.add_argument("--steps-before", type=int, help="training steps already in model.init (when its file does not say)")
     e.set_defaults(func=_export)
 
     v = subparsers.add_parser("train-validate", help="score weights by the fixed model-selection rule (held-out photos)")
@@ -92,18 +94,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from pathlib import Path
+    from ..train.export import export_run
 
-    import torch
-
-    from ..train import load_config
-    from ..train.export import export_weights
-    from ..train.trainer import build_network
-
-    run = Path(args.run)
-    cfg = load_config(run / "config.yaml")
-    net, _ = build_network(cfg)
-    ckpt = torch.load(run / "last.pt", map_location="cpu", weights_only=True)
-    net.load_state_dict(ckpt["model"], strict=False)
-    print(export_weights(net, cfg, int(ckpt["step"]), args.out))
+    print(export_run(args.run, args.out, snapshot=args.snapshot, steps_before=args.steps_before))
     return 0

@@ -17,8 +17,22 @@ from .checkpoint import trainable_state
 from .config import TrainConfig, to_dict
 
 
+def steps_before(init: Optional[str]) -> int:
+    """Training steps already in ``model.init`` (its ``trained_steps_total``, else its ``trained_steps``; 0 without)."""
+    if not init:
+        return 0
+    from ..checkpoint import read_weights
+
+    _, config = read_weights(init)
+    return int(config.get("trained_steps_total", config.get("trained_steps", 0)))
+
+
 def model_config(cfg: TrainConfig, step: int) -> dict:
-    """The model config written next to the weights."""
+    """The model config written next to the weights.
+
+    ``trained_steps`` counts this run's steps, ``trained_steps_total`` adds those of the weights it
+    started from (``init``), so a model trained in stages states its whole training.
+    """
     return {
         "format": "doduo-net/1",
         "prior": cfg.model.backbone if cfg.model.semantic_prior else None,
@@ -26,6 +40,8 @@ def model_config(cfg: TrainConfig, step: int) -> dict:
         "stride": 8,
         "input_multiple": 16,
         "trained_steps": int(step),
+        "trained_steps_total": steps_before(cfg.model.init) + int(step),
+        "init": cfg.model.init,
         "train_resolution": list(cfg.data.crop_size),
     }
 
@@ -45,3 +61,41 @@ def export_weights(net: torch.nn.Module, cfg: TrainConfig, step: int, path: str 
     sidecar = path.with_suffix(".json")
     sidecar.write_text(json.dumps({**config, "train_config": to_dict(cfg)}, indent=2) + "\n")
     return path
+
+
+def export_run(run: str | os.PathLike, out: str | os.PathLike, snapshot: Optional[str | os.PathLike] = None,
+               steps_before: Optional[int] = None, net: Optional[torch.nn.Module] = None) -> Path:
+    """Export a run folder's ``last.pt`` (or one of its ``snapshots/step_XXXXXX.safetensors``) to ``out``.
+
+    Args:
+        run: the run folder (``config.yaml``, ``last.pt``, ``snapshots/``).
+        out: the ``.safetensors`` path written (with its ``.json`` sidecar).
+        snapshot: export this snapshot instead of the last checkpoint.
+        steps_before: training steps already in ``model.init`` when that file does not record them
+            (sets ``trained_steps_total``).
+        net: the network to load into (default: built from the run's config).
+    """
+    import re
+
+    from ..checkpoint import load_into, read_weights
+    from .config import load_config
+
+    run = Path(run)
+    cfg = load_config(run / "config.yaml")
+    if net is None:
+        from .trainer import build_network
+
+        net, _ = build_network(cfg)
+    if snapshot is not None:
+        found = re.search(r"step_(\d+)", Path(snapshot).name)
+        if not found:
+            raise ValueError(f"{snapshot}: not a snapshot name (snapshots/step_XXXXXX.safetensors)")
+        sd, _ = read_weights(snapshot)
+        load_into(net, sd, snapshot, strict_prior=False)
+        step = int(found.group(1))
+    else:
+        ckpt = torch.load(run / "last.pt", map_location="cpu", weights_only=True)
+        load_into(net, ckpt["model"], run / "last.pt", strict_prior=False)
+        step = int(ckpt["step"])
+    extra = None if steps_before is None else {"trained_steps_total": int(steps_before) + step}
+    return export_weights(net, cfg, step, out, extra=extra)
