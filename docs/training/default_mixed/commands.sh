@@ -5,12 +5,20 @@
 set -e
 export OMP_NUM_THREADS=1
 PATH=.venv/bin:$PATH
-[ -f runs/default_stage2/model.safetensors ] || { sh docs/training/default/commands.sh; }
-doduo train configs/default_mixed.yaml            # stage 3; `--resume` continues after a stop
-# the fixed selection rule over the final weights and every snapshot (held-out photos only)
-doduo train-validate runs/default_mixed/snapshots/*.safetensors runs/default_mixed/model.safetensors \
-    --json docs/training/default_mixed/validation.json
-cp runs/default_mixed/model.safetensors src/doduo/weights/doduo_dinov2s14.safetensors   # the selected one
-cp runs/default_mixed/model.json src/doduo/weights/doduo_dinov2s14.json
-doduo eval benchmarks --model doduo zero dis farneback dinov2-softargmax --json docs/training/default_mixed/bench.json \
-    --markdown docs/training/default_mixed/bench.md
+D=docs/training/default_mixed
+[ -f runs/default_stage2/model.safetensors ] || sh docs/training/default/commands.sh
+# run A: 2400 steps from stage 2 (this session: stopped and resumed at steps 371 and 511, see the model card)
+doduo train configs/default_mixed.yaml            # `--resume` continues after a stop
+# run B, on the other core once A has written its step-1500 snapshot: 2000 steps from it, new seed
+doduo train configs/default_mixed_b.yaml
+# the fixed selection rule over both runs' final weights and snapshots (held-out photos only)
+doduo train-validate doduo runs/default_mixed/snapshots/*.safetensors runs/default_mixed/model.safetensors \
+    runs/default_mixed_b/snapshots/*.safetensors runs/default_mixed_b/model.safetensors --json $D/validation.json
+# ship the selected weights (B's final): 1800 + 1500 steps were in its init
+doduo train-export runs/default_mixed_b -o src/doduo/weights/doduo_dinov2s14.safetensors --steps-before 3300
+cp runs/default_mixed/metrics.csv $D/metrics_a.csv; cp runs/default_mixed_b/metrics.csv $D/metrics_b.csv
+doduo eval benchmarks --model doduo --json $D/bench_shipped.json --markdown $D/bench_shipped.md
+doduo eval benchmarks --model zero dis farneback --json $D/bench_baselines.json --markdown $D/bench_baselines.md
+doduo eval benchmarks --model runs/default_mixed/model.safetensors --json $D/bench_a.json --markdown $D/bench_a.md
+python $D/plot_curve.py
+python scripts/make_pictures.py --threads 1

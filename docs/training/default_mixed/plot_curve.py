@@ -1,5 +1,6 @@
 """Quality vs training compute of the default model's stage 3: the selection score of every snapshot
-(validation.json from `doduo train-validate`) and the training loss, against steps and CPU hours.
+(validation.json from `doduo train-validate`) against stage-3 steps and CPU hours (run B branches
+from run A's step 1500), and the training synthetic EPE of both runs.
 
     .venv/bin/python docs/training/default_mixed/plot_curve.py   # writes curve.png beside this file
 """
@@ -18,36 +19,58 @@ import numpy as np  # noqa: E402
 from doduo.train.metrics import read_metrics  # noqa: E402
 
 HERE = Path(__file__).parent
+BRANCH = 1500  # run B starts from run A's step-1500 snapshot
+
+
+def cpu_hours(m: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(steps, cumulative hours of one CPU thread) of a metrics log (rows every log_every steps)."""
+    steps, t = np.asarray(m["step"]), np.asarray(m["step_time"])
+    return steps, np.cumsum(t * np.diff(np.concatenate([[0], steps]))) / 3600.0
 
 
 def main() -> None:
     val = json.loads((HERE / "validation.json").read_text())
-    m = read_metrics(HERE / "metrics.csv")
-    steps, t = np.asarray(m["step"]), np.asarray(m["step_time"])
-    hours = np.cumsum(t * np.diff(np.concatenate([[0], steps]))) / 3600.0  # [rows] CPU hours (1 thread)
-    pts = []
+    runs = {"A": read_metrics(HERE / "metrics_a.csv"), "B": read_metrics(HERE / "metrics_b.csv")}
+    sa, ha = cpu_hours(runs["A"])
+    sb, hb = cpu_hours(runs["B"])
+    final = {"runs/default_mixed/model.safetensors": ("A", int(sa.max())), "runs/default_mixed_b/model.safetensors": ("B", int(sb.max()))}
+    pts = {"A": [], "B": []}
     for name, r in val.items():
-        s = re.search(r"step_(\d+)", name)
-        step = int(s.group(1)) if s else None
         if name == "doduo":
-            step = 0  # the stage-2 weights this stage started from
-        if step is not None:
-            pts.append((step, r["score"], r["synthetic_epe"], r["shift_epe"]))
-    pts.sort()
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
-    s, score, syn, shift = map(np.asarray, zip(*pts))
-    at_h = np.interp(s, steps, hours, left=0.0)
-    for y, lab in ((score, "selection score"), (syn, "synthetic EPE"), (shift, "shift EPE")):
-        ax[0].plot(at_h, y, "o-", label=lab)
-    ax[0].set_xlabel("CPU hours (1 thread) in stage 3")
-    ax[0].set_ylabel("px, held-out photos")
+            run, step = "A", 0  # stage 2, where stage 3 starts
+        elif name in final:
+            run, step = final[name]
+        else:
+            found = re.search(r"step_(\d+)", name)
+            if not found:
+                continue
+            run, step = ("B" if "default_mixed_b" in name else "A"), int(found.group(1))
+        pts[run].append((step, r["score"]))
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.8))
+    for run, p in pts.items():
+        if not p:
+            continue
+        s, score = map(np.asarray, zip(*sorted(set(p))))
+        if run == "A":
+            x, hours = s, np.interp(s, sa, ha, left=0.0)
+        else:
+            x, hours = s + BRANCH, np.interp(BRANCH, sa, ha) + np.interp(s, sb, hb, left=0.0)
+        ax[0].plot(x, score, "o-", label=f"run {run}")
+        for xi, hi, yi in zip(x, hours, score):
+            ax[0].annotate(f"{hi:.1f} h", (xi, yi), textcoords="offset points", xytext=(2, 4), fontsize=6)
+    ax[0].set_xlabel("stage-3 steps (batch 2); labels: CPU hours (1 thread)")
+    ax[0].set_ylabel("selection score (px, held-out photos)")
     ax[0].grid(alpha=0.3)
     ax[0].legend(fontsize=8)
-    e = np.asarray(m["flow_epe"])
-    keep = np.isfinite(e)
     k = 25
-    ax[1].plot(steps[keep][k - 1:], np.convolve(e[keep], np.ones(k) / k, mode="valid"), label=f"synthetic EPE (train, mean of {k} logs)")
-    ax[1].set_xlabel("step")
+    for run, m in runs.items():
+        e, st = np.asarray(m["flow_epe"]), np.asarray(m["step"])
+        keep = np.isfinite(e)
+        off = BRANCH if run == "B" else 0
+        if keep.sum() >= k:
+            ax[1].plot(st[keep][k - 1:] + off, np.convolve(e[keep], np.ones(k) / k, mode="valid"), label=f"run {run}")
+    ax[1].set_xlabel("stage-3 steps")
+    ax[1].set_ylabel(f"training synthetic EPE (px, mean of {k} logged batches)")
     ax[1].grid(alpha=0.3)
     ax[1].legend(fontsize=8)
     fig.tight_layout()
