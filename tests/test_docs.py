@@ -76,11 +76,11 @@ SHARED_FIGURES = [
         ("docs/performance.md", r"full-resolution\s+flow\s+([0-9.]+e-\d+)\s*px"),
     ]),
     ("doduo's Motorcycle EPE", [
-        ("README.md", r"Middlebury Motorcycle EPE\s*\|(?:[^|\n]*\|){3}\s*\**([0-9.]+)\s*px"),
+        ("README.md", r"Middlebury Motorcycle EPE[^\n]*\|\s*\*\*([0-9.]+)\s*px\*\*\s*\|"),
         ("docs/evaluation.md", r"\n\| doduo \| ([0-9.]+) \|[^\n]*\| \d+ \|\n"),
     ]),
     ("doduo's Castle-simu delta_avg", [
-        ("README.md", r"Castle-simu tracks[^|\n]*\|(?:[^|\n]*\|){3}\s*\**([0-9.]+)\s*%"),
+        ("README.md", r"Castle-simu tracks[^\n]*\|\s*\*\*([0-9.]+)\s*%[^|\n]*\*\*\s*\|"),
         ("docs/evaluation.md", r"\n\| doduo \| [0-9.]+ \| [0-9.]+ \| ([0-9.]+) \|"),
     ]),
 ]
