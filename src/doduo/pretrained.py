@@ -39,7 +39,7 @@ def bundled_weights() -> Path:
 
 
 def build_default(device: str = "cpu", **options) -> DoduoModel:
-    """The project's own model (trained on real video with ``doduo train``; DINOv2 ViT-S/14 prior)."""
+    """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = bundled_weights()
     if not path.is_file():
         raise FileNotFoundError(f"the default weights {path} are missing from this installation; reinstall doduo")
