@@ -22,11 +22,10 @@ from doduo.train.config import SyntheticConfig
 from doduo.train.sources import PhotoCollection
 from doduo.train.synthetic import MotionRanges, flow_at_cells
 from doduo.train.synthetic_data import validation_pairs
-from doduo.train.validate import SELECTION_HOLDOUT_EVERY, SELECTION_PHOTO_DIRS, SELECTION_SIZE
+from doduo.train.validate import SELECTION_HOLDOUT_EVERY, SELECTION_PHOTO_DIRS, SELECTION_SIZE, SHIFT_RANGES
 
 KINDS = {
-    "shift": MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0, nonrigid=0.0, max_layers=0,
-                          photometric=False, max_shift=0.1),
+    "shift": SHIFT_RANGES,
     "homography": MotionRanges(max_layers=0, photometric=False, nonrigid=0.0),
     "homography + lighting": MotionRanges(max_layers=0, nonrigid=0.0),
     "full generator (layers, non-rigid, lighting)": MotionRanges(),

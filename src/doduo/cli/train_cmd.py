@@ -76,11 +76,12 @@ def _plot(args: argparse.Namespace) -> int:
 
 def _validate(args: argparse.Namespace) -> int:
     from .. import load
-    from ..train.validate import selection_scores
+    from ..train.validate import selection_pairs, selection_scores
 
+    pairs = selection_pairs()  # rendered once, the same for every candidate
     results = {}
     for name in args.weights:
-        results[name] = selection_scores(load(name))
+        results[name] = selection_scores(load(name), pairs)
         r = results[name]
         print(f"{name}: score {r['score']:.3f} px (synthetic EPE {r['synthetic_epe']:.2f}, shift EPE {r['shift_epe']:.2f}, "
               f"shift <1px {100 * r['shift_within_1']:.1f} %)", flush=True)

@@ -75,12 +75,10 @@ def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tup
     backbone = backbone if backbone is not None else build_backbone(cfg.model.backbone)
     net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio)
     if cfg.model.init:
-        from ..checkpoint import read_weights
+        from ..checkpoint import load_into, read_weights
 
-        sd, _ = read_weights(cfg.model.init)
-        missing, unexpected = net.load_state_dict({k: v for k, v in sd.items() if not k.startswith("dino.")}, strict=False)
-        if [k for k in missing if not k.startswith("dino.")] or unexpected:
-            raise ValueError(f"model.init {cfg.model.init} does not fit the network")
+        sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
+        load_into(net, {k: v for k, v in sd.items() if not k.startswith("dino.")}, cfg.model.init, strict_prior=False)
     return net, backbone
 
 

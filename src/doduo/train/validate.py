@@ -7,7 +7,7 @@ training runs can be selected on; the real benchmarks (``doduo eval``) stay unto
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Optional, Sequence
 
 import cv2
 import numpy as np
@@ -16,6 +16,7 @@ import torch
 from .config import DataConfig
 from .data import Crop, apply_crop
 from .sources import Clip
+from .synthetic import MotionRanges
 
 
 def shift_pairs(clips: Sequence[Clip], cfg: DataConfig, n: int = 12, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray, tuple[int, int]]]:
@@ -55,6 +56,8 @@ SELECTION_PHOTO_DIRS = ("/usr/share/backgrounds", "/usr/share/wallpapers")
 SELECTION_HOLDOUT_EVERY = 10
 SELECTION_SIZE = (192, 256)
 SELECTION_PAIRS = 24
+SHIFT_RANGES = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0, nonrigid=0.0, max_layers=0,
+                            photometric=False, max_shift=0.1)  # pure translations up to 10 % of the side
 
 
 def pair_epe(model, src: np.ndarray, dst: np.ndarray, flow: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -63,28 +66,32 @@ def pair_epe(model, src: np.ndarray, dst: np.ndarray, flow: np.ndarray, valid: n
     return np.linalg.norm(pred - flow, axis=-1)[valid]
 
 
-@torch.no_grad()
-def selection_scores(model, photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = SELECTION_PAIRS,
-                     holdout_every: int = SELECTION_HOLDOUT_EVERY, size: tuple[int, int] = SELECTION_SIZE) -> dict[str, float]:
-    """The selection rule's figures: EPE on synthetic pairs and on pure shifts of the *held-out* photos.
+def selection_pairs(photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = SELECTION_PAIRS,
+                    holdout_every: int = SELECTION_HOLDOUT_EVERY, size: tuple[int, int] = SELECTION_SIZE) -> dict[str, list]:
+    """The selection set: ``n`` synthetic pairs and ``n // 2`` pure shifts rendered from the *held-out* photos.
 
-    ``score`` = mean of the two mean EPEs (px); lower is better. The held-out photos (every
-    ``holdout_every``-th of the collection, sorted by path) are never trained on
-    (``synthetic.holdout_every`` uses the same split).
+    The held-out photos (every ``holdout_every``-th of the collection, sorted by path) are never trained
+    on (``synthetic.holdout_every`` uses the same split). Deterministic: render once, score many models.
     """
     from .config import SyntheticConfig
     from .sources import PhotoCollection
-    from .synthetic import MotionRanges
     from .synthetic_data import validation_pairs
 
     photos = PhotoCollection(list(photo_dirs))
     syn = SyntheticConfig(photo_dirs=list(photo_dirs), holdout_every=holdout_every)
-    pairs = validation_pairs(photos, syn, size, n=n)
-    e_syn = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in pairs])
-    ranges = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0, nonrigid=0.0, max_layers=0,
-                          photometric=False, max_shift=0.1)
-    shifts = validation_pairs(photos, syn, size, n=n // 2, ranges=ranges)
-    e_shift = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in shifts])
+    return {"synthetic": validation_pairs(photos, syn, size, n=n),
+            "shift": validation_pairs(photos, syn, size, n=n // 2, ranges=SHIFT_RANGES)}
+
+
+@torch.no_grad()
+def selection_scores(model, pairs: Optional[dict[str, list]] = None) -> dict[str, float]:
+    """The selection rule's figures on :func:`selection_pairs` (rendered here unless given).
+
+    ``score`` = mean of the synthetic and the shift mean EPE (px); lower is better.
+    """
+    pairs = pairs if pairs is not None else selection_pairs()
+    e_syn = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in pairs["synthetic"]])
+    e_shift = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in pairs["shift"]])
     out = {"synthetic_epe": float(e_syn.mean()), "synthetic_within_1": float((e_syn < 1).mean()),
            "shift_epe": float(e_shift.mean()), "shift_within_1": float((e_shift < 1).mean())}
     out["score"] = 0.5 * (out["synthetic_epe"] + out["shift_epe"])

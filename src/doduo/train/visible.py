@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 
 from ..conventions import warp
+from .motion import carve_moving
 
 
 @torch.no_grad()
@@ -73,8 +74,7 @@ def _select_with_moving(corr_max: torch.Tensor, segs: torch.Tensor, k: int,
     moving = (moving > 0).to(segs.dtype)  # [B, H, W]
     if moving.shape != (segs.shape[0], *segs.shape[-2:]):
         raise ValueError(f"moving mask {tuple(moving.shape)} does not fit segments {tuple(segs.shape)}")
-    static = segs * (1.0 - moving[:, None])  # [B, N, H, W]
-    selected, _ = select_segments(corr_max, static, k)  # [B, k, H, W]
+    selected, _ = select_segments(corr_max, carve_moving(segs, moving), k)  # [B, k, H, W]
     selected = torch.cat([selected, moving[:, None].float()], 1)  # [B, k + 1, H, W]
     return selected, (selected.sum(1) > 0).float()
 
