@@ -1,6 +1,6 @@
 """Inference benchmark: time, peak memory, FLOPs and machine-efficiency per resolution.
 
-Run: ``.venv/bin/python benchmarks/bench_inference.py [--sizes 256x256 480x848 1088x1920] [--out docs/performance_results.json]``
+Run: ``.venv/bin/python benchmarks/bench_inference.py [--sizes 256x256 480x848 1088x1920] [--out benchmarks/performance/performance_results.json]``
 
 Each measurement runs in a fresh subprocess so its peak RSS is its own. Weights: the reference
 recipe in the official layout (DINO ViT-S/8 prior, as the authors' network), so the figures are

@@ -2,7 +2,7 @@
 (validation.json from `doduo train-validate`) against stage-3 steps and CPU hours (run B branches
 from run A's step 1500), and the training synthetic EPE of both runs.
 
-    .venv/bin/python docs/training/default_mixed/plot_curve.py   # writes curve.png beside this file
+    .venv/bin/python benchmarks/training/default_mixed/plot_curve.py   # writes curve.png beside this file
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 Same initial weights, same cached batches of the default config; each precision trains N steps from
 the same start (interleaving the timed steps so machine load hits both alike).
-Usage: OMP_NUM_THREADS=1 python docs/training/bench_amp.py configs/default.yaml 8
+Usage: OMP_NUM_THREADS=1 python benchmarks/training/bench_amp.py configs/default.yaml 8
 """
 import copy
 import sys

@@ -5,8 +5,8 @@
 set -e
 export OMP_NUM_THREADS=1
 PATH=.venv/bin:$PATH
-D=docs/training/default_mixed
-[ -f runs/default_stage2/model.safetensors ] || sh docs/training/default/commands.sh
+D=benchmarks/training/default_mixed
+[ -f runs/default_stage2/model.safetensors ] || sh benchmarks/training/default/commands.sh
 # run A: 2400 steps from stage 2 (this session: stopped and resumed at steps 371 and 511, see the model card)
 doduo train configs/default_mixed.yaml            # `--resume` continues after a stop
 # run B, on the other core once A has written its step-1500 snapshot: 2000 steps from it, new seed
@@ -22,3 +22,5 @@ doduo eval benchmarks --model zero dis farneback --json $D/bench_baselines.json 
 doduo eval benchmarks --model runs/default_mixed/model.safetensors --json $D/bench_a.json --markdown $D/bench_a.md
 python $D/plot_curve.py
 python scripts/make_pictures.py --threads 1
+doduo manipulate bench --task all --episodes 10 --models doduo --json $D/manipulation_doduo.json
+doduo articulation bench --methods doduo --n 30 --seed 0 --json $D/articulation_doduo.json --markdown $D/articulation_doduo.md
