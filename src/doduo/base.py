@@ -7,7 +7,7 @@ resolution and maps the result back to input pixels. Conventions: :mod:`doduo.co
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import Iterable, Iterator, Optional, Sequence
 
 import numpy as np
 import torch
@@ -140,6 +140,30 @@ class CorrespondenceModel:
         """
         p = _points_tensor(points)
         return self.match_from(self.predict(src, dst), p)
+
+    def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
+                                   points) -> Iterator[tuple[MatchResult, MatchResult]]:
+        """``(forward, backward)`` matches per frame: ``points`` of ``query`` into the frame, and those
+        predictions matched back into ``query`` (the forward-backward check).
+
+        The default takes the forward matches from :meth:`match_frames` (which may read frames ahead)
+        and runs :meth:`match` back per frame; Doduo overrides it with one network pass per pair.
+        """
+        pending: list = []
+
+        def remember(it: Iterable[ImageLike]) -> Iterator[ImageLike]:
+            for f in it:
+                pending.append(f)
+                yield f
+
+        for fwd in self.match_frames(query, remember(frames), points):
+            frame = pending.pop(0)
+            yield fwd, self.match(frame, query, fwd.points)
+
+    def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
+        """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work)."""
+        for frame in frames:
+            yield self.match(query, frame, points)
 
     @torch.no_grad()
     def match_from(self, result: FlowResult, points) -> MatchResult:

@@ -54,38 +54,24 @@ def match_with_backward(
         query_image: the query frame (any :mod:`doduo.io` image).
         frames: iterable of frames of the same size (consumed lazily, one at a time).
         points: ``[N, 2]`` (x, y) query points in doduo pixel coordinates.
-        backward: also match each prediction back into the query frame. Models with
-            ``match_frames_with_backward`` (Doduo) get both directions from one pass per pair;
-            others run a second ``match`` per frame.
+        backward: also match each prediction back into the query frame
+            (:meth:`CorrespondenceModel.match_frames_with_backward`: one pass per pair for Doduo,
+            a second ``match`` per frame by default).
 
     Yields:
         One :class:`FrameMatches` per frame.
     """
     points = np.asarray(points, dtype=np.float32).reshape(-1, 2)
-    if backward and points.shape[0] and hasattr(model, "match_frames_with_backward"):
-        # one network pass per (query, frame) pair gives both directions
+    if backward and points.shape[0]:
         for res, back in model.match_frames_with_backward(query_image, frames, points):
             err = np.linalg.norm(back.points.detach().cpu().numpy() - points, axis=-1)
             yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
                                confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=err)
         return
-    frames = iter(frames)
-    pending: list = []
-
-    def remember(it):
-        for f in it:
-            pending.append(f)
-            yield f
-
-    for res in match_many(model, query_image, remember(frames), points):
-        frame = pending.pop(0)
-        pred = res.points.detach().cpu().numpy().astype(np.float64)  # [N, 2]
-        conf = res.confidence.detach().cpu().numpy().astype(np.float64)  # [N]
-        err = np.full(points.shape[0], np.nan)
-        if backward and points.shape[0]:
-            back = model.match(frame, query_image, pred.astype(np.float32)).points.detach().cpu().numpy()  # [N, 2]
-            err = np.linalg.norm(back - points, axis=-1)
-        yield FrameMatches(points=pred, confidence=conf, fb_error=err)
+    for res in match_many(model, query_image, frames, points):
+        yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
+                           confidence=res.confidence.detach().cpu().numpy().astype(np.float64),
+                           fb_error=np.full(points.shape[0], np.nan))
 
 
 def predict_occlusion(
