@@ -121,6 +121,31 @@ def test_photo_collection_split_and_decoding(photos):
     assert photos.read(0).shape == (360, 480, 3)
 
 
+def test_colour_variants_of_a_design_are_held_out_together(tmp_path):
+    names = ["a.png", "b-d.png", "b-l.png", "c.png", "d/images/64x64.png", "d/images_dark/64x64.png",
+             "e-Dark.png", "e-Light.png", "f.png", "g.png"]
+    for k, name in enumerate(names):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(tmp_path / name), texture(k, 64, 64))
+    photos = PhotoCollection([str(tmp_path)], min_side=32)
+    assert len(photos) == 10 and len(set(photos.designs)) == 7  # variants stay separate pictures
+    for every in (2, 3):
+        train, held = photos.split(every)
+        assert sorted(train + held) == list(range(10))
+        trained = {photos.designs[i] for i in train}
+        assert held and not trained & {photos.designs[i] for i in held}
+
+
+def test_one_layer_per_given_image():
+    """The caller draws the layer count: every given image becomes a layer (none: nothing occludes)."""
+    for seed in range(8):
+        bare = render_pair(np.random.default_rng(seed), texture(seed), [], (96, 128), STILL)
+        assert not bare.occluded.any()
+        layered = render_pair(np.random.default_rng(seed), texture(seed), [texture(60 + k) for k in range(3)],
+                              (96, 128), replace(STILL, max_layers=3))
+        assert layered.occluded.sum() > 20, f"seed {seed}: 3 layers given, none occludes"
+
+
 def test_synthetic_dataset_deterministic_and_shaped(photos):
     cfg = SyntheticConfig(photo_dirs=["unused"], photometric=True)
     ds = SyntheticDataset(photos, photos.split(10)[0], [], cfg, (64, 96), seed=5)

@@ -166,6 +166,18 @@ def _picture_key(path: Path) -> str:
     return str(path.parent / stem.lower())
 
 
+# colour variants of one design: GNOME's ``name-l`` / ``name-d``, KDE's ``images`` / ``images_dark``,
+# MATE's ``Stripes-Dark`` / ``-Light`` and ``Ubuntu-Mate-Cold`` / ``-Warm`` / ``-Radioactive``
+_VARIANT = re.compile(r"[_-](l|d|dark|light|cold|warm|radioactive)(?=$|[_-])", flags=re.IGNORECASE)
+
+
+def _design_key(picture_key: str) -> str:
+    """Pictures that are colour variants of one design share this key: they are held out together."""
+    p = Path(picture_key)
+    parts = [re.sub(r"^images_dark$", "images", part) for part in p.parts]
+    return str(Path(*parts[:-1]) / _VARIANT.sub("", parts[-1]))
+
+
 class PhotoCollection:
     """Unlabeled still photos (e.g. the wallpapers Debian packages ship), for synthetic motion.
 
@@ -207,6 +219,7 @@ class PhotoCollection:
                 best[group] = (h * w, f, (h, w))
         self.files = [best[g][1] for g in sorted(best)]
         self.sizes = [best[g][2] for g in sorted(best)]
+        self.designs = [_design_key(g) for g in sorted(best)]
         self.min_side = min_side
 
     def __len__(self) -> int:
@@ -226,8 +239,14 @@ class PhotoCollection:
         return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
     def split(self, every: int) -> tuple[list[int], list[int]]:
-        """``(train, held_out)`` indices: every ``every``-th photo (sorted by path) is held out for validation."""
+        """``(train, held_out)`` indices: every ``every``-th design (sorted by path) is held out for validation.
+
+        A design is a picture with its colour variants (light / dark, warm / cold): they are held out
+        together, so no variant of a validation picture is trained on.
+        """
         idx = list(range(len(self)))
         if every <= 0:
             return idx, []
-        return [i for i in idx if i % every != every - 1], [i for i in idx if i % every == every - 1]
+        order = {d: k for k, d in enumerate(sorted(set(self.designs)))}
+        held = [i for i in idx if order[self.designs[i]] % every == every - 1]
+        return [i for i in idx if i not in set(held)], held

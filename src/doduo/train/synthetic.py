@@ -136,7 +136,8 @@ def render_pair(rng: np.random.Generator, background: np.ndarray, layers: Sequen
     Args:
         rng: the random generator (the pair is a pure function of its state).
         background: uint8 RGB ``[Hb, Wb, 3]`` with ``Hb >= H``, ``Wb >= W``; a random window of it is used.
-        layers: uint8 RGB images to cut foreground layers from (one per layer, any size).
+        layers: uint8 RGB images, one foreground layer cut from each (any size; at most
+            ``ranges.max_layers`` are used, the caller draws how many).
         size: output (H, W).
         ranges: motion and appearance ranges.
     """
@@ -159,9 +160,7 @@ def render_pair(rng: np.random.Generator, background: np.ndarray, layers: Sequen
     src_id = np.zeros(h * w, np.int32)
     tgt_id = np.zeros(h * w, np.int32)
     flow_to = tgt_of_src.copy()
-    n_layers = int(rng.integers(0, ranges.max_layers + 1)) if layers else 0
-    for k in range(n_layers):
-        tex = layers[int(rng.integers(len(layers)))]
+    for k, tex in enumerate(layers[:ranges.max_layers]):
         ls = int(rng.uniform(0.25, 0.6) * side)  # layer side in frame pixels
         if tex.shape[0] < ls or tex.shape[1] < ls:
             tex = cv2.resize(tex, (max(ls, tex.shape[1]), max(ls, tex.shape[0])))
