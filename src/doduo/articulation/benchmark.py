@@ -1,4 +1,5 @@
-"""The rendered articulation benchmark: every method through the same pipeline, paper-style table.
+"""The rendered articulation benchmark (MuJoCo scenes, :mod:`.synthetic`): every method through the
+same pipeline, paper-style table.
 
 A method is a registry name (``doduo.load(name)``: its dense ``flow`` gives the correspondences)
 or ``"oracle"`` (the true flow, a sanity check of the pipeline). For each sample the source
@@ -113,9 +114,10 @@ def _fmt(v: Optional[float], digits: int) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
-def format_tables(summaries: dict) -> str:
-    """Markdown tables (paper format) from ``{method: summarize(rows)}``."""
-    lines = ["Revolute joints (cabinet door, laptop lid): mean errors", "",
+def format_tables(summaries: dict, header: Optional[str] = None) -> str:
+    """Markdown tables (paper format) from ``{method: summarize(rows)}``, after an optional ``header`` line."""
+    lines = [header, ""] if header else []
+    lines += ["Revolute joints (cabinet door, laptop lid): mean errors", "",
              "| Method | Angle (deg) | Pos (m) | State (deg) | Dist (m) | Failed | n |", "|---|---|---|---|---|---|---|"]
     summaries = {m: s for m, s in summaries.items() if "skipped" not in s}
     for m, s in summaries.items():
@@ -150,7 +152,8 @@ def format_tables(summaries: dict) -> str:
 
 def run_benchmark(methods: Sequence[str], n: int = 30, seed: int = 0, size: int = 256, device: str = "cpu",
                   skip_missing: bool = True, progress: bool = False, **kwargs) -> tuple[dict, dict]:
-    """Render ``n`` seeded samples and evaluate every method on the same samples.
+    """Render ``n`` seeded MuJoCo samples (:func:`doduo.articulation.synthetic.make_samples`) and
+    evaluate every method on the same samples.
 
     Args:
         methods: registry names or ``"oracle"``.

@@ -20,7 +20,7 @@ interacting part id, lines 12-13 = focal lengths fx, fy in pixels (for 1280 x 72
 canonical frame (limits in degrees for revolute joints).
 
 Not provided by D3D-HOI: depth images and joint axes in the camera frame. Those need the CAD
-meshes (licensed separately) posed by the annotation and rendered (e.g. with :mod:`doduo.render`);
+meshes (licensed separately) posed by the annotation and rendered (e.g. as MuJoCo meshes with :mod:`doduo.sim`);
 this module does not implement that step.
 """
 from __future__ import annotations

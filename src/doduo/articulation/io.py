@@ -66,7 +66,8 @@ def read_mask(path: PathLike) -> np.ndarray:
 def write_sample(sample, folder: PathLike) -> dict:
     """Write a benchmark sample (:class:`doduo.articulation.synthetic.ArticulationSample`) in the CLI's
     file formats: ``src.png``, ``dst.png``, ``src_depth.png``, ``dst_depth.png`` (16-bit, mm),
-    ``mask.png`` and ``gt.json`` (true joint, intrinsics). Returns the ``gt.json`` content."""
+    ``mask.png`` and ``gt.json`` (true joint, intrinsics, camera pose, joint states, engine). Returns the
+    ``gt.json`` content."""
     import json
 
     from PIL import Image
@@ -79,6 +80,7 @@ def write_sample(sample, folder: PathLike) -> dict:
     write_depth_png(folder / "dst_depth.png", sample.dst_depth)
     Image.fromarray(sample.mask.astype(np.uint8) * 255).save(folder / "mask.png")
     info = {"kind": sample.kind, "intrinsics": list(sample.intrinsics), "joint": sample.joint.to_dict(),
-            "world_to_camera": np.asarray(sample.world_to_camera).tolist()}
+            "world_to_camera": np.asarray(sample.world_to_camera).tolist(),
+            "states": [float(v) for v in sample.states], "engine": sample.engine}
     (folder / "gt.json").write_text(json.dumps(info, indent=2))
     return info

@@ -45,20 +45,26 @@ def _run_bench(args: argparse.Namespace) -> int:
     import torch
 
     from doduo.articulation.benchmark import format_tables, run_benchmark
+    from doduo.articulation.report import header, make_report, merge_reports
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    old = json.loads(Path(args.merge).read_text()) if args.merge else None
+    if old is not None:
+        merge_reports(old, make_report({}, {}, vars(args)))  # other settings fail here, before the run
     summaries, rows = run_benchmark(args.methods, n=args.n, seed=args.seed, size=args.size, device=args.device,
                                     progress=args.progress, joint=args.joint, stride=args.stride,
                                     threshold=args.threshold, auto_mask=args.auto_mask)
     for name, s in summaries.items():
         if "skipped" in s:
             print(f"skipped {name}: {s['skipped']}")
-    table = format_tables(summaries)
+    report = make_report(summaries, rows, vars(args), {k: v for k, v in vars(args).items() if k != "func"})
+    if old is not None:
+        report = merge_reports(old, report)
+    table = format_tables(report["summaries"], header=header(report))
     print(table)
     if args.json:
-        Path(args.json).write_text(json.dumps({"summaries": summaries, "rows": rows, "args": {
-            k: v for k, v in vars(args).items() if k != "func"}}, indent=2, default=float))
+        Path(args.json).write_text(json.dumps(report, indent=2, default=float))
     if args.markdown:
         Path(args.markdown).write_text(table + "\n")
     return 0
@@ -100,7 +106,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _common(p, "auto")
     p.set_defaults(func=_run_estimate)
     asub = p.add_subparsers(dest="articulation_command", metavar="{bench,render}")
-    b = asub.add_parser("bench", help="rendered benchmark with ground truth; prints the paper-style table")
+    b = asub.add_parser("bench", help="rendered benchmark (MuJoCo scenes) with ground truth; prints the paper-style table")
     b.add_argument("--methods", nargs="+", default=["oracle", "doduo", "dinov2-softargmax", "dis"],
                    help="registry names or 'oracle' (true flow); unloadable models are skipped")
     b.add_argument("--n", type=int, default=30, help="number of pairs (cycling cabinet, laptop, drawer)")
@@ -110,6 +116,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--progress", action="store_true")
     b.add_argument("--json", help="write summaries and per-sample rows to this JSON file")
     b.add_argument("--markdown", help="write the tables to this file")
+    b.add_argument("--merge", metavar="OLD.json", help="add or replace this run's methods in an earlier --json report "
+                   "made with the same settings (e.g. re-measure one model alone); the tables then show all methods")
     _common(b, "known")
     b.set_defaults(func=_run_bench)
     r = asub.add_parser("render", help="write rendered benchmark pairs (PNG + 16-bit depth + mask + gt.json)")

@@ -1,0 +1,85 @@
+"""Benchmark report files: settings, engine, summaries and per-sample rows; merging a re-run.
+
+A report is the JSON that ``doduo articulation bench --json`` writes::
+
+    {"engine": {"engine": "MuJoCo 4.0.1", "gl_backend": "egl"}, "settings": {n, seed, size, joint, ...},
+     "weights": {method: {"file", "sha256"}}, "summaries": {method: ...}, "rows": {method: [...]}, "args": {...}}
+
+(``weights`` covers the methods whose weights are a file: ``doduo``'s bundled file or a path.)
+
+Re-running some methods with the same settings and merging (``--merge OLD.json``) replaces their
+rows in the old report and keeps the others, so one method (e.g. new default weights) can be
+re-measured alone; the samples depend only on the settings, so the merged table stays comparable.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Optional, Sequence
+
+from ..sim.backend import current_backend
+from ..sim.engine import engine_version
+
+SETTINGS = ("n", "seed", "size", "joint", "auto_mask", "stride", "threshold")
+
+
+def engine_info() -> dict:
+    """The engine and its version, and the OpenGL backend that rendered the scenes."""
+    return {"engine": engine_version(), "gl_backend": current_backend()}
+
+
+def weights_info(methods: Sequence[str]) -> dict:
+    """``{method: {"file", "sha256"}}`` for ``doduo`` (the bundled default weights) and methods given as files."""
+    out = {}
+    for m in methods:
+        if m == "doduo":
+            from ..pretrained import bundled_weights
+
+            path = bundled_weights()
+        elif Path(m).is_file():
+            path = Path(m)
+        else:
+            continue
+        out[m] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    return out
+
+
+def make_report(summaries: dict, rows: dict, settings: dict, args: Optional[dict] = None) -> dict:
+    """A report dict (see the module docstring); ``settings`` must hold every key of :data:`SETTINGS`."""
+    missing = [k for k in SETTINGS if k not in settings]
+    if missing:
+        raise ValueError(f"report settings lack {', '.join(missing)}")
+    return {"engine": engine_info(), "settings": {k: settings[k] for k in SETTINGS},
+            "weights": weights_info([m for m, s in summaries.items() if "skipped" not in s]), "summaries": summaries,
+            "rows": rows, "args": args or {}}
+
+
+def merge_reports(old: dict, new: dict) -> dict:
+    """``old`` with ``new``'s methods added or replaced (in ``old``'s order, new ones appended).
+
+    Raises:
+        ValueError: the two reports were made with other settings or another engine version.
+    """
+    for key in ("settings", "engine"):
+        if key not in old:
+            raise ValueError(f"cannot merge: the old report has no {key!r} (made before MuJoCo scenes?); re-run all methods")
+    diff = [k for k in SETTINGS if old["settings"].get(k) != new["settings"].get(k)]
+    if diff:
+        raise ValueError("cannot merge reports with other settings: " + ", ".join(
+            f"{k} {old['settings'].get(k)!r} vs {new['settings'].get(k)!r}" for k in diff))
+    if old["engine"]["engine"] != new["engine"]["engine"]:
+        raise ValueError(f"cannot merge reports rendered by {old['engine']['engine']} and {new['engine']['engine']}")
+    summaries = {**old["summaries"], **new["summaries"]}
+    rows = {**old.get("rows", {}), **new.get("rows", {})}
+    weights = {**old.get("weights", {}), **new.get("weights", {})}
+    return {**old, "weights": weights, "summaries": summaries, "rows": rows,
+            "args": {**old.get("args", {}), "merged": old.get("args", {}).get("merged", []) + [new.get("args", {})]}}
+
+
+def header(report: dict) -> str:
+    """One line naming the engine and the settings, for the top of the Markdown tables."""
+    s, e = report["settings"], report["engine"]
+    mask = "discovered moving part" if s["auto_mask"] else "true moving-part mask"
+    joint = "true joint type" if s["joint"] == "known" else f"joint {s['joint']}"
+    return (f"Scenes: {e['engine']} (offscreen rendering MUJOCO_GL={e['gl_backend']}); {s['n']} pairs, seed {s['seed']}, "
+            f"{s['size']} x {s['size']} px, {mask}, {joint}, stride {s['stride']}, threshold {s['threshold']} m")
