@@ -166,14 +166,14 @@ def test_static_page_is_self_contained(session):
 def test_full_doduo_network_in_the_official_layout(official_ckpt):
     """The real Doduo network (CNN + transformer + DINO prior, recipe weights) through the same path."""
     model = doduo.load(str(official_ckpt))
-    pair = image_pair(60, 80)  # working size 64 x 80
+    pair = image_pair(90, 120)  # working size 96 x 128: at 1 % every cell keeps >= 2 candidates (docs/inputs.md)
     s = build_session(model, *pair)
-    assert s.inspection.grid == (8, 10) and s.inspection.candidates is not None
-    p = _points(60, 80, n=12, seed=3)
+    assert s.inspection.grid == (12, 16) and s.inspection.candidates is not None
+    p = _points(90, 120, n=12, seed=3)
     ref = model.match(*pair, p)
     a = s.query.answer(p)
     np.testing.assert_allclose(a.target, ref.points.numpy(), atol=1e-3, rtol=0)
     np.testing.assert_allclose(a.confidence, ref.confidence.numpy(), atol=1e-5, rtol=0)
     mask = model.predict(*pair, with_mask=True).candidate_mask[0].numpy()
-    for n in range(80):
+    for n in range(12 * 16):
         assert set(s.inspection.candidates.of(n)[0].tolist()) == set(np.flatnonzero(~mask[n]).tolist())

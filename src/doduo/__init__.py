@@ -20,7 +20,9 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             official checkpoint (torch file with ``state_dict``), a bare state dict, or a
             ``.safetensors`` file exported by ``doduo train``.
         device: torch device string.
-        **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=True``.
+        **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=True``, ``max_side=512``,
+            ``max_pixels=N`` (the pixel budget, default :data:`doduo.base.DEFAULT_MAX_PIXELS`: larger
+            inputs are downscaled with a :class:`doduo.base.PixelBudgetWarning`; None lifts it).
     """
     from .loading import load_model
 

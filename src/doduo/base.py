@@ -6,6 +6,9 @@ resolution and maps the result back to input pixels. Conventions: :mod:`doduo.co
 """
 from __future__ import annotations
 
+import math
+import numbers
+import warnings
 from dataclasses import dataclass
 from typing import Iterable, Iterator, Optional, Sequence
 
@@ -15,6 +18,12 @@ import torch.nn.functional as F
 
 from .conventions import full_to_low_coords, sample
 from .io import ImageLike, to_pair
+
+DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
+
+
+class PixelBudgetWarning(UserWarning):
+    """An input was downscaled to fit the model's pixel budget (``max_pixels``)."""
 
 
 @dataclass
@@ -50,14 +59,46 @@ class MatchResult:
     confidence: torch.Tensor
 
 
-def _points_tensor(points) -> torch.Tensor:
-    p = torch.as_tensor(np.asarray(points, dtype=np.float32) if not isinstance(points, torch.Tensor) else points)
+def _points_tensor(points, size: Optional[Sequence[int]] = None) -> torch.Tensor:
+    """Query points as float32 ``[N, 2]`` (x, y); with ``size = (H, W)`` every point must lie in the image."""
+    try:
+        p = torch.as_tensor(np.asarray(points, dtype=np.float32) if not isinstance(points, torch.Tensor) else points)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"points must be a numeric [N, 2] array of (x, y): {exc}") from None
     p = p.float()
     if p.ndim != 2 or p.shape[1] != 2:
         raise ValueError(f"points must be [N, 2] as (x, y), got shape {tuple(p.shape)}")
     if not torch.isfinite(p).all():
         raise ValueError("points contain NaN or infinite values")
+    if size is not None:
+        check_inside(p, size)
     return p
+
+
+def check_inside(p: torch.Tensor, size: Sequence[int]) -> None:
+    """Raise a ValueError naming the first point [N, 2] outside an image of ``size = (H, W)``."""
+    h, w = int(size[0]), int(size[1])
+    bad = (p[:, 0] < -0.5) | (p[:, 0] > w - 0.5) | (p[:, 1] < -0.5) | (p[:, 1] > h - 0.5)  # [N]
+    if bool(bad.any()):
+        i = int(torch.nonzero(bad)[0, 0])
+        x, y = (float(v) for v in p[i])
+        raise ValueError(f"point {i} ({x:g}, {y:g}) is outside the {w}x{h} source image: x must be in [-0.5, {w - 0.5}], "
+                         f"y in [-0.5, {h - 0.5}] (pixel centres at integers)")
+
+
+def single_pair(a: torch.Tensor, what: str = "match") -> torch.Tensor:
+    """``a`` [1, 3, H, W] unchanged; a batch of several images raises (they would be answered in part)."""
+    if a.shape[0] != 1:
+        raise ValueError(f"{what} takes one image per input, got a batch of {a.shape[0]}; call it once per image")
+    return a
+
+
+def check_finite(t: torch.Tensor, what: str) -> torch.Tensor:
+    """``t`` unchanged when every value is finite; else a RuntimeError (a broken model, not a result)."""
+    if not bool(torch.isfinite(t).all()):
+        raise RuntimeError(f"{what} contains NaN or infinite values: the model weights are broken "
+                           "(diverged training or a damaged file); use other weights")
+    return t
 
 
 class CorrespondenceModel:
@@ -70,16 +111,31 @@ class CorrespondenceModel:
             multiples (at least ``multiple``) and the flow is rescaled back to input pixels.
         max_side: when set (and ``resolution`` is None), inputs whose longer side exceeds it are
             downscaled so that it fits, keeping the aspect ratio.
+        max_pixels: the pixel budget: when set (and ``resolution`` is None), inputs whose working
+            size would exceed this many pixels are downscaled to fit, keeping the aspect ratio, with a
+            :class:`PixelBudgetWarning`. None or 0 = no budget (``doduo.load`` sets
+            :data:`DEFAULT_MAX_PIXELS`).
+
+    ``min_pixels`` (a class or instance attribute, default 0) is the smallest working area: smaller
+    inputs run upscaled to it (Doduo sets it so that every coarse cell keeps at least two
+    semantic candidates).
     """
 
     name: str = "model"
+    min_pixels: int = 0
 
-    def __init__(self, multiple: int = 1, resolution: Optional[Sequence[int]] = None, max_side: Optional[int] = None):
+    def __init__(self, multiple: int = 1, resolution: Optional[Sequence[int]] = None, max_side: Optional[int] = None,
+                 max_pixels: Optional[int] = None):
         self.multiple = int(multiple)
         self.resolution = tuple(int(r) for r in resolution) if resolution is not None else None
         if self.resolution is not None and (len(self.resolution) != 2 or any(r % self.multiple or r <= 0 for r in self.resolution)):
             raise ValueError(f"resolution must be (H, W) with positive multiples of {self.multiple}, got {resolution}")
+        if max_side is not None and (not isinstance(max_side, numbers.Real) or not max_side > 0):
+            raise ValueError(f"max_side must be a positive number or None, got {max_side!r}")
+        if max_pixels is not None and (not isinstance(max_pixels, numbers.Real) or not max_pixels >= 0):
+            raise ValueError(f"max_pixels must be a positive number, or 0 / None for no budget, got {max_pixels!r}")
         self.max_side = max_side
+        self.max_pixels = int(max_pixels) if max_pixels else None
         self.device = torch.device("cpu")
 
     # ----------------------------------------------------------------- to implement
@@ -90,13 +146,41 @@ class CorrespondenceModel:
     # ----------------------------------------------------------------- policy
     def working_size(self, h: int, w: int) -> tuple[int, int]:
         """The (H, W) the network runs at for an input of size (h, w)."""
+        return self._working_size(h, w, self.max_pixels)
+
+    def _working_size(self, h: int, w: int, budget: Optional[int]) -> tuple[int, int]:
         if self.resolution is not None:
             return self.resolution
         m = self.multiple
         scale = 1.0
         if self.max_side is not None and max(h, w) > self.max_side:
             scale = self.max_side / max(h, w)
-        return (max(m, int(round(h * scale / m)) * m), max(m, int(round(w * scale / m)) * m))
+        size = (max(m, int(round(h * scale / m)) * m), max(m, int(round(w * scale / m)) * m))
+        if budget and size[0] * size[1] > budget:  # the largest multiples of m within the budget
+            scale = min(scale, math.sqrt(budget / (h * w)))
+            size = (max(m, int(h * scale / m) * m), max(m, int(w * scale / m) * m))
+            while size[0] * size[1] > budget and max(size) > m:
+                size = (size[0] - m, size[1]) if size[0] * w >= size[1] * h else (size[0], size[1] - m)
+        if self.min_pixels and size[0] * size[1] < self.min_pixels:  # tiny inputs run upscaled
+            up = math.sqrt(self.min_pixels / (h * w))
+            size = (max(m, math.ceil(h * up / m) * m), max(m, math.ceil(w * up / m) * m))
+        return size
+
+    def budget_notice(self, h: int, w: int) -> Optional[str]:
+        """A one-line notice when the pixel budget downscales an (h, w) input, else None."""
+        size = self._working_size(h, w, self.max_pixels)
+        if size == self._working_size(h, w, None):
+            return None
+        return (f"the {w}x{h} input is over the pixel budget of {self.max_pixels} working pixels: it runs at "
+                f"{size[1]}x{size[0]} (flow reported in input pixels); raise the budget with max_pixels=N in "
+                "doduo.load or --max-pixels N (0 = none)")
+
+    def plan(self, h: int, w: int) -> tuple[int, int]:
+        """:meth:`working_size`, warning (:class:`PixelBudgetWarning`) when the pixel budget downscales."""
+        notice = self.budget_notice(h, w)
+        if notice is not None:
+            warnings.warn(notice, PixelBudgetWarning, stacklevel=3)
+        return self.working_size(h, w)
 
     def _resize(self, x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
         if tuple(x.shape[-2:]) == size:
@@ -109,10 +193,10 @@ class CorrespondenceModel:
         """Full output (flow, coarse flow, confidence, optional candidate mask) in input pixels."""
         a, b = to_pair(src, dst)
         h, w = a.shape[-2:]
-        size = self.working_size(h, w)
+        size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         res = self._rescale(self.predict_batch(a, b, with_mask=with_mask), (h, w), size)
-        res.flow = res.flow.float()
+        res.flow = check_finite(res.flow.float(), f"{self.name}'s flow")
         res.working_size = size
         return res
 
@@ -122,7 +206,7 @@ class CorrespondenceModel:
         if (sx, sy) == (1.0, 1.0):
             return res
         s = torch.tensor([sx, sy], device=res.flow.device).view(1, 2, 1, 1)
-        res.flow = F.interpolate(res.flow, size=hw, mode="bilinear", align_corners=False) * s
+        res.flow = F.interpolate(res.flow, size=hw, mode="bilinear", align_corners=False).mul_(s)
         if res.flow_low is not None:
             res.flow_low = res.flow_low * s
         res.stride = (res.stride[0] * sx, res.stride[1] * sy)
@@ -136,10 +220,17 @@ class CorrespondenceModel:
     def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
         """Match query points [N, 2] (x, y, source pixels) -> target points [N, 2] and confidence [N].
 
-        The default samples the dense flow; models with a coarse grid override it with a sparse path.
+        Points must lie in the source image; ``src`` and ``dst`` are single images (no batches).
+        The default samples the dense flow; models with a coarse grid override :meth:`_match_pair`
+        with a sparse path.
         """
-        p = _points_tensor(points)
-        return self.match_from(self.predict(src, dst), p)
+        a, b = to_pair(src, dst)
+        p = _points_tensor(points, a.shape[-2:])
+        return self._match_pair(single_pair(a), single_pair(b), p)
+
+    def _match_pair(self, a: torch.Tensor, b: torch.Tensor, p: torch.Tensor) -> MatchResult:
+        """:meth:`match` on checked inputs ([1, 3, H, W] each); points outside the image are clamped."""
+        return self._match_from(self.predict(a, b), p)
 
     def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
                                    points) -> Iterator[tuple[MatchResult, MatchResult]]:
@@ -156,9 +247,14 @@ class CorrespondenceModel:
                 pending.append(f)
                 yield f
 
+        own = type(self).match is CorrespondenceModel.match  # else a subclass's own match answers
         for fwd in self.match_frames(query, remember(frames), points):
             frame = pending.pop(0)
-            yield fwd, self.match(frame, query, fwd.points)
+            if own:  # the predictions may lie outside the frame: matched back without the bounds check
+                back_src, back_dst = to_pair(frame, query)
+                yield fwd, self._match_pair(single_pair(back_src), single_pair(back_dst), fwd.points)
+            else:
+                yield fwd, self.match(frame, query, fwd.points)
 
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
         """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work)."""
@@ -170,9 +266,12 @@ class CorrespondenceModel:
         """The matches :meth:`match` gives, from a :meth:`predict` result of the same pair (no new pass).
 
         For writing several outputs of one pair (dense flow and sampled matches) from one network
-        pass. The default samples the dense flow at the points.
+        pass. The default samples the dense flow at the points, which must lie in the image.
         """
-        p = _points_tensor(points)
+        return self._match_from(result, _points_tensor(points, result.flow.shape[-2:]))
+
+    def _match_from(self, result: FlowResult, p: torch.Tensor) -> MatchResult:
+        """:meth:`match_from` without the bounds check (points outside are clamped to the border)."""
         flow = result.flow[:1]
         f = sample(flow, p[None].to(flow.device), mode="bilinear")[0].cpu()  # [N, 2]
         conf = self._sample_confidence(result, p)
@@ -190,6 +289,22 @@ class CorrespondenceModel:
         return grid_conf.clamp(0, 1)
 
     def to(self, device) -> "CorrespondenceModel":
-        """Move to a device (no-op for CPU-only baselines)."""
-        self.device = torch.device(device)
+        """Move to a device (no-op for CPU-only baselines); an unavailable device raises a ValueError."""
+        self.device = check_device(device)
         return self
+
+
+def check_device(device) -> torch.device:
+    """``torch.device(device)``, or a ValueError when it is malformed or this torch build cannot use it."""
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError) as exc:
+        raise ValueError(f"bad device {device!r} ({exc}); use e.g. cpu, cuda or cuda:0") from None
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(f"device {device!r}: CUDA is not available in this torch build or machine; use cpu")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ValueError(f"device {device!r}: only {torch.cuda.device_count()} CUDA device(s); use cuda:0 ..")
+    elif dev.type == "mps" and not (hasattr(torch.backends, "mps") and torch.backends.mps.is_available()):
+        raise ValueError(f"device {device!r}: MPS is not available here; use cpu")
+    return dev

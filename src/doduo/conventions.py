@@ -16,6 +16,8 @@
 """
 from __future__ import annotations
 
+from typing import Iterator, Optional
+
 import torch
 import torch.nn.functional as F
 
@@ -56,12 +58,32 @@ def sample(image: torch.Tensor, points: torch.Tensor, mode: str = "bilinear", le
     return out[..., 0].transpose(1, 2)  # [B, N, C]
 
 
-def warp(image: torch.Tensor, flow: torch.Tensor, legacy: bool = False, mode: str = "bilinear") -> torch.Tensor:
-    """Backward-warp ``image`` [B, C, H, W] with ``flow`` [B, 2, H, W]: out(p) = image(p + flow(p))."""
+def warp(image: torch.Tensor, flow: torch.Tensor, legacy: bool = False, mode: str = "bilinear",
+         rows: Optional[int] = None) -> torch.Tensor:
+    """Backward-warp ``image`` [B, C, H, W] with ``flow`` [B, 2, H, W]: out(p) = image(p + flow(p)).
+
+    ``rows`` bounds the working memory: the output is filled that many rows at a time (same values).
+    """
     b, _, h, w = flow.shape
+    if rows is not None and rows < h:
+        out = image.new_empty((b, image.shape[1], h, w))
+        for r, block in warp_blocks(image, flow, rows, legacy, mode):
+            out[:, :, r:r + block.shape[2]] = block
+        return out
     target = coords_grid(b, h, w, flow.device, flow.dtype) + flow  # [B, 2, H, W]
     grid = normalize_coords(target.permute(0, 2, 3, 1), h, w, legacy)  # [B, H, W, 2]
     return F.grid_sample(image, grid, mode=mode, padding_mode="zeros", align_corners=False)
+
+
+def warp_blocks(image: torch.Tensor, flow: torch.Tensor, rows: int, legacy: bool = False,
+                mode: str = "bilinear") -> Iterator[tuple[int, torch.Tensor]]:
+    """:func:`warp` in blocks of ``rows`` rows: yields ``(first row, [B, C, rows, W] block)`` (same values)."""
+    b, _, h, w = flow.shape
+    for r in range(0, h, rows):
+        base = coords_grid(1, min(rows, h - r), w, flow.device, flow.dtype) + flow.new_tensor([0.0, r]).view(1, 2, 1, 1)
+        target = base + flow[:, :, r:r + rows]  # [B, 2, rows, W]: the rows' pixel centres, then the flow
+        grid = normalize_coords(target.permute(0, 2, 3, 1), h, w, legacy)  # [B, rows, W, 2]
+        yield r, F.grid_sample(image, grid, mode=mode, padding_mode="zeros", align_corners=False)
 
 
 def upsample_flow(flow_low: torch.Tensor, factor: int = 8) -> torch.Tensor:

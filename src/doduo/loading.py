@@ -4,7 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
-from .base import CorrespondenceModel
+from .base import DEFAULT_MAX_PIXELS, CorrespondenceModel
 from .registry import DEFAULT_MODEL, build, list_models
 
 
@@ -12,6 +12,7 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", **option
     """See :func:`doduo.load`."""
     if name_or_path is None:
         name_or_path = DEFAULT_MODEL
+    options.setdefault("max_pixels", DEFAULT_MAX_PIXELS)  # the pixel budget; max_pixels=None or 0 lifts it
     if str(name_or_path) in list_models():
         model = build(str(name_or_path), device=device, **options)
     elif Path(name_or_path).exists():

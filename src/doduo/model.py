@@ -12,11 +12,11 @@ from typing import Iterable, Iterator, Optional, Sequence
 import torch
 from torch import nn
 
-from .base import CorrespondenceModel, FlowResult, MatchResult, _points_tensor
+from .base import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, single_pair
 from .conventions import full_to_low_coords, sample
 from .io import ImageLike, normalize, to_batch, to_pair
 from .models.doduo_net import STRIDE, ImageState, NetOutput
-from .models.matching import dense_mask_from
+from .models.matching import dense_mask_from, min_grid_cells
 
 
 class DoduoModel(CorrespondenceModel):
@@ -29,6 +29,7 @@ class DoduoModel(CorrespondenceModel):
         resolution: fixed working resolution (H, W), multiples of 16; None = the input size
             rounded to multiples of 16 (see :class:`doduo.base.CorrespondenceModel`).
         max_side: downscale inputs whose longer side exceeds this (None = never).
+        max_pixels: the pixel budget (see :class:`doduo.base.CorrespondenceModel`; None = none).
         bf16: bfloat16 autocast (CPU AMX / CUDA), off by default. ``True`` runs the frozen semantic
             backbone (most of the FLOPs) in bf16 and the flow network and matching in fp32;
             ``"all"`` runs everything that autocast covers in bf16 (faster, less exact).
@@ -36,9 +37,19 @@ class DoduoModel(CorrespondenceModel):
     """
 
     def __init__(self, net: nn.Module, name: str = "doduo", device: str = "cpu", resolution: Optional[Sequence[int]] = None,
-                 max_side: Optional[int] = None, bf16: "bool | str" = False, frame_batch: int = 4):
-        super().__init__(multiple=16, resolution=resolution, max_side=max_side)
+                 max_side: Optional[int] = None, bf16: "bool | str" = False, frame_batch: int = 4,
+                 max_pixels: Optional[int] = None):
+        super().__init__(multiple=16, resolution=resolution, max_side=max_side, max_pixels=max_pixels)
         self.net = net.eval()
+        ratio = getattr(net, "candidate_ratio", None)
+        has_prior = getattr(net, "dino", getattr(net, "prior", None)) is not None
+        self.min_pixels = STRIDE * STRIDE * min_grid_cells(ratio) if (ratio is not None and has_prior) else 0
+        if self.resolution is not None and self.resolution[0] * self.resolution[1] < self.min_pixels:
+            raise ValueError(f"resolution {self.resolution[0]}x{self.resolution[1]} is too small for candidate_ratio "
+                             f"{ratio}: each 1/8 grid cell would keep a single candidate; use at least "
+                             f"{self.min_pixels} pixels (e.g. {_square(self.min_pixels)})")
+        if not isinstance(frame_batch, int) or frame_batch < 1:
+            raise ValueError(f"frame_batch must be a positive integer, got {frame_batch!r}")
         self.name = name
         if bf16 not in (False, True, "all", "prior"):
             raise ValueError(f"bf16 must be False, True ('prior') or 'all', got {bf16!r}")
@@ -84,7 +95,8 @@ class DoduoModel(CorrespondenceModel):
         if with_mask and out.matching.index is not None:
             h, w = out.flow_low.shape[-2:]
             mask = dense_mask_from(out.matching, h * w)
-        return FlowResult(flow=out.flow.float(), flow_low=out.flow_low.float() * STRIDE, confidence=out.prob_max.float(),
+        flow = check_finite(out.flow.float(), f"{self.name}'s flow")
+        return FlowResult(flow=flow, flow_low=out.flow_low.float() * STRIDE, confidence=out.prob_max.float(),
                           candidate_mask=mask, stride=(STRIDE, STRIDE), matching=out.matching)
 
     @torch.no_grad()
@@ -95,7 +107,7 @@ class DoduoModel(CorrespondenceModel):
         """
         a, b = to_pair(src, dst)
         h, w = a.shape[-2:]
-        size = self.working_size(h, w)
+        size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         sa, sb = self._encode(a), self._encode(b)
         with self._autocast():
@@ -111,33 +123,29 @@ class DoduoModel(CorrespondenceModel):
         q = full_to_low_coords(p_work, STRIDE)  # [B, N, 2] grid coordinates
         f = sample(out.flow_low.float(), q, mode="bilinear", padding="border") * STRIDE  # [B, N, 2]
         conf = sample(out.prob_max[:, None].float(), q, mode="nearest", padding="border")[..., 0]  # [B, N]
-        return f, conf
+        return check_finite(f, f"{self.name}'s flow"), conf
 
     def _points_to_work(self, p: torch.Tensor, hw: tuple[int, int], size: tuple[int, int]) -> torch.Tensor:
         sx, sy = size[1] / hw[1], size[0] / hw[0]
         return torch.stack([(p[:, 0] + 0.5) * sx - 0.5, (p[:, 1] + 0.5) * sy - 0.5], 1)
 
     @torch.no_grad()
-    def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
-        """Sparse path: the flow at the query points from the 1/8 flow, no full-resolution flow.
+    def _match_pair(self, a: torch.Tensor, b: torch.Tensor, p: torch.Tensor) -> MatchResult:
+        """Sparse path of :meth:`match`: the flow at the query points from the 1/8 flow, no full-resolution flow.
 
         Exactly equals sampling :meth:`flow` at integer pixels (bilinear x8 upsampling with
         ``align_corners=False`` is bilinear sampling of the coarse flow with border clamping).
         """
-        p = _points_tensor(points)
-        a, b = to_pair(src, dst)
-        return next(self._match_iter(a[:1], iter([b[:1]]), p))
+        return next(self._match_iter(a, iter([b]), p))
 
-    @torch.no_grad()
-    def match_from(self, result: FlowResult, points) -> MatchResult:
+    def _match_from(self, result: FlowResult, p: torch.Tensor) -> MatchResult:
         """:meth:`match`'s sparse path on a :meth:`predict` result of the same pair (no network run).
 
         Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
         :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
         """
         if result.flow_low is None or result.confidence is None:
-            return super().match_from(result, points)
-        p = _points_tensor(points)
+            return super()._match_from(result, p)
         h, w = result.flow.shape[-2:]
         size = tuple(result.working_size) if result.working_size is not None else (h, w)
         dev = result.flow_low.device
@@ -153,8 +161,9 @@ class DoduoModel(CorrespondenceModel):
         The query image's CNN features and semantic tokens are computed once; target frames run
         in batches of ``frame_batch``. Yields one :class:`MatchResult` per frame, in order.
         """
-        p = _points_tensor(points)
-        yield from self._match_iter(to_batch(query)[:1], (to_batch(f)[:1] for f in frames), p)
+        q = single_pair(to_batch(query), "match_frames")
+        p = _points_tensor(points, q.shape[-2:])
+        yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames") for f in frames), p)
 
     @torch.no_grad()
     def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
@@ -167,12 +176,14 @@ class DoduoModel(CorrespondenceModel):
         come from one transformer pass (it is symmetric in its two inputs), where the separate
         backward :meth:`match` would encode both images again and rerun the transformer.
         """
-        p = _points_tensor(points)
-        yield from self._match_iter(to_batch(query)[:1], (to_batch(f)[:1] for f in frames), p, backward=True)
+        q = single_pair(to_batch(query), "match_frames_with_backward")
+        p = _points_tensor(points, q.shape[-2:])
+        yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames_with_backward") for f in frames), p,
+                                    backward=True)
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         h, w = q01.shape[-2:]
-        size = self.working_size(h, w)
+        size = self.plan(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)
         scale = torch.tensor([w / size[1], h / size[0]], device=self.device)
@@ -210,6 +221,11 @@ class DoduoModel(CorrespondenceModel):
                 yield from flush()
         if pending:
             yield from flush()
+
+
+def _square(pixels: int) -> str:
+    side = 16 * -(-int(pixels ** 0.5) // 16)
+    return f"{side}x{side}"
 
 
 def _take(state: ImageState, i: int, j: int) -> ImageState:

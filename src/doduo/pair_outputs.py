@@ -7,12 +7,16 @@ from pathlib import Path
 from typing import Callable, Optional, Union
 
 import numpy as np
+import torch
 from PIL import Image
 
 from .base import CorrespondenceModel
-from .conventions import warp
+from .conventions import warp_blocks
 from .io import ImageLike, to_pair, write_flo
 from .viz import draw_matches, flow_to_color, grid_points
+
+BLOCK_ROWS = 256  # picture conversions and warped.png run in blocks of rows (bounded memory for huge inputs)
+PAIR_FILES = ("flow.npy", "flow.flo", "flow.png", "warped.png", "matches.png", "summary.json")  # what is written
 
 
 def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLike, out_dir: Union[str, Path],
@@ -30,7 +34,8 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     """
     say = log or (lambda msg: None)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output folder {out} exists and is not a folder; give a folder path")
     a, b = to_pair(src, dst)
     hw = tuple(a.shape[-2:])
     wh, ww = model.working_size(*hw)
@@ -39,24 +44,40 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     t0 = time.perf_counter()
     res = model.predict(a, b)
     say(f"inference took {time.perf_counter() - t0:.1f} s; writing {out}/ ...")
+    out.mkdir(parents=True, exist_ok=True)  # only once the inputs and the network pass succeeded
+    written: list[str] = []
+
+    def save(name: str, write: Callable[[Path], None]) -> None:
+        write(out / name)
+        written.append(name)
+
     flow = res.flow[0].cpu().numpy()  # [2, H, W]
-    np.save(out / "flow.npy", flow)
-    write_flo(out / "flow.flo", flow)
-    Image.fromarray(flow_to_color(flow)).save(out / "flow.png")
-    a8 = (a[0].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
-    b8 = (b[0].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
-    warped = warp(b[:1], res.flow[:1].cpu())[0].permute(1, 2, 0).clamp(0, 1).numpy()
-    Image.fromarray((warped * 255).round().astype(np.uint8)).save(out / "warped.png")
+    save("flow.npy", lambda p: np.save(p, flow))
+    save("flow.flo", lambda p: write_flo(p, flow))
+    save("flow.png", lambda p: Image.fromarray(flow_to_color(flow)).save(p))
+    a8, b8 = _to_uint8(a[0]), _to_uint8(b[0])  # [H, W, 3]
+    warped = np.empty_like(a8)  # filled in blocks of rows: bounded memory for huge inputs
+    for r, block in warp_blocks(b[:1], res.flow[:1].cpu(), BLOCK_ROWS):
+        warped[r:r + block.shape[2]] = _to_uint8(block[0].clamp_(0, 1))
+    save("warped.png", lambda p: Image.fromarray(warped).save(p))
     pts = grid_points(*a8.shape[:2], n_points)
     m = model.match_from(res, pts)  # the matches of the same pass, no second run
-    Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy())).save(out / "matches.png")
+    save("matches.png", lambda p: Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy())).save(p))
     summary = {
         "model": getattr(model, "name", type(model).__name__),
         "size": list(a8.shape[:2]),
         "working_size": list(model.working_size(*a8.shape[:2])),
         "mean_flow_xy": [float(flow[0].mean()), float(flow[1].mean())],
         "median_confidence": float(m.confidence.median()),
-        "files": sorted(p.name for p in out.iterdir()) + ["summary.json"],
+        "files": sorted(written + ["summary.json"]),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def _to_uint8(image: torch.Tensor) -> np.ndarray:
+    """[3, H, W] float in [0, 1] -> uint8 [H, W, 3] (x 255, rounded half to even, as numpy), in blocks of rows."""
+    out = np.empty(tuple(image.shape[1:]) + (3,), np.uint8)
+    for r in range(0, image.shape[1], BLOCK_ROWS):
+        out[r:r + BLOCK_ROWS] = (image[:, r:r + BLOCK_ROWS] * 255).round_().to(torch.uint8).permute(1, 2, 0).numpy()
+    return out

@@ -1,13 +1,14 @@
 """Builders behind the registry names (see :mod:`doduo.registry`)."""
 from __future__ import annotations
 
-import os
+import shutil
 from importlib import resources
 from pathlib import Path
 from typing import Optional
 
+from .atomic import atomic_write
 from .backbones import MissingWeightsError, build_backbone, cache_dir
-from .checkpoint import PathLike, infer_prior, load_into, read_weights
+from .checkpoint import CheckpointError, PathLike, infer_prior, load_into, read_weights
 from .model import DoduoModel
 from .models.doduo_net import DoduoNet
 from .models.semantic_flow import SemanticFlowNet
@@ -26,7 +27,10 @@ def model_from_file(path: PathLike, device: str = "cpu", name: Optional[str] = N
     prior = None
     if config.get("prior", prior_name) is not None and prior_name != "none":
         prior = build_backbone(prior_name, weights=prior_weights, pretrained=not has_prior)
-    net = DoduoNet(prior, candidate_ratio=float(config.get("candidate_ratio", 0.01)))
+    try:
+        net = DoduoNet(prior, candidate_ratio=config.get("candidate_ratio", 0.01))
+    except ValueError as exc:
+        raise CheckpointError(f"{path}: {exc}") from None
     load_into(net, sd, path, strict_prior=has_prior)
     if prior is not None:
         prior.requires_grad_(False)
@@ -66,10 +70,8 @@ def download_official(cache: Optional[PathLike] = None) -> Path:
     if not files:
         raise RuntimeError(f"no weight file found in hf://{HUB_REPO} (looked for .safetensors/.bin/.pth/.ckpt)")
     dest = cache_dir(cache) / ("doduo-official" + (".safetensors" if files[0].suffix == ".safetensors" else ".pth"))
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(dest.name + ".tmp")
-    tmp.write_bytes(files[0].read_bytes())
-    os.replace(tmp, dest)
+    with atomic_write(dest) as tmp:
+        shutil.copyfile(files[0], tmp)
     return dest
 
 

@@ -41,13 +41,32 @@ def flow_to_color(flow: np.ndarray, max_mag: Optional[float] = None) -> np.ndarr
     the finite magnitudes (the reference code uses the maximum; a percentile keeps a few wild
     vectors from washing out the image).
     """
+    h = flow.shape[1]
+    rows = max(1, ROW_BLOCK // max(1, flow.shape[2]))  # bounded memory at any size: rows of pixels at a time
+    if max_mag is None:
+        good = np.concatenate([_magnitude(flow[:, r:r + rows])[1] for r in range(0, h, rows)])
+        max_mag = float(np.percentile(good, 99, overwrite_input=True)) if good.size else 1.0  # no copy
+    out = np.empty(flow.shape[1:] + (3,), np.uint8)  # [H, W, 3]
+    for r in range(0, h, rows):
+        out[r:r + rows] = _colorize(flow[:, r:r + rows], max_mag)
+    return out
+
+
+ROW_BLOCK = 1 << 20  # pixels coloured per block by flow_to_color
+
+
+def _magnitude(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(mag, finite magnitudes, fx, fy, bad)`` of a flow block [2, h, W] in float64 (non-finite -> 0)."""
     fx, fy = flow[0].astype(np.float64), flow[1].astype(np.float64)
     bad = ~(np.isfinite(fx) & np.isfinite(fy))
     fx, fy = np.where(bad, 0.0, fx) + 0.0, np.where(bad, 0.0, fy) + 0.0  # + 0.0 turns -0.0 into 0.0
     mag = np.hypot(fx, fy)
-    if max_mag is None:
-        good = mag[~bad]
-        max_mag = float(np.percentile(good, 99)) if good.size else 1.0
+    return mag, mag[~bad], fx, fy, bad
+
+
+def _colorize(flow: np.ndarray, max_mag: float) -> np.ndarray:
+    """uint8 RGB [h, W, 3] of a flow block [2, h, W] (see :func:`flow_to_color`)."""
+    mag, _, fx, fy, bad = _magnitude(flow)
     rad = mag / max(max_mag, 1e-6)
     wheel = color_wheel()
     n = len(wheel)
@@ -57,7 +76,7 @@ def flow_to_color(flow: np.ndarray, max_mag: Optional[float] = None) -> np.ndarr
     k0 = np.floor(pos).astype(np.int64)
     k1 = (k0 + 1) % n
     frac = (pos - k0)[..., None]
-    col = ((1.0 - frac) * wheel[k0 % n] + frac * wheel[k1]) / 255.0  # [H, W, 3] in [0, 1]
+    col = ((1.0 - frac) * wheel[k0 % n] + frac * wheel[k1]) / 255.0  # [h, W, 3] in [0, 1]
     inside = (rad <= 1.0)[..., None]
     col = np.where(inside, 1.0 - rad[..., None] * (1.0 - col), col * 0.75)
     col[bad] = 0.0

@@ -94,11 +94,17 @@ def _vit_state_dict(obj: object, source: PathLike) -> Mapping[str, torch.Tensor]
 def _read_weights(path: Path) -> Mapping[str, torch.Tensor]:
     if not path.is_file():
         raise MissingWeightsError(f"weights file not found: {path}")
-    if path.suffix == ".safetensors":
-        from safetensors.torch import load_file
+    try:
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
 
-        return load_file(path)
-    return _vit_state_dict(torch.load(path, map_location="cpu", weights_only=True), path)
+            return load_file(path)
+        obj = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - safetensors / unpickling errors of a damaged or foreign file
+        raise MissingWeightsError(f"cannot read the weights file {path} ({str(exc).splitlines()[0]}); it is damaged "
+                                  "or not a weights file: delete or replace it (a cached download is fetched again "
+                                  "by `doduo download NAME`)") from None
+    return _vit_state_dict(obj, path)
 
 
 def _load_into(model: VisionTransformer, sd: Mapping[str, torch.Tensor], source: PathLike) -> None:

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
+import warnings
 from typing import Optional, Sequence
 
 # module name (in doduo.cli) for each command group, in help order
@@ -40,18 +42,51 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(exc: BaseException) -> str:
+    """The first non-empty line of an exception's message (its type name when it has none)."""
+    msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    lines = [line.strip() for line in str(msg).splitlines() if line.strip()]
+    return lines[0] if lines else type(exc).__name__
+
+
+def _errors() -> tuple[type[BaseException], ...]:
+    """Exceptions that are reported as one line (exit 1): bad input, files, resources, arithmetic."""
+    import pickle
+
+    import yaml
+
+    return (ValueError, KeyError, OSError, RuntimeError, ArithmeticError, EOFError, pickle.UnpicklingError,
+            yaml.YAMLError, MemoryError)
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point of the ``doduo`` command."""
+    """Entry point of the ``doduo`` command.
+
+    Usage errors exit with 2 (argparse), every other failure prints one line ``doduo CMD: error:
+    ...`` and exits with 1; warnings (e.g. the pixel-budget notice) print as one ``notice`` line.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    name = " ".join(str(getattr(args, k)) for k in ("command", "eval_command") if getattr(args, k, None))
+
+    def notice(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ARG001
+        print(f"doduo {name}: notice: {_one_line(Warning(message))}", file=sys.stderr, flush=True)
+
     try:
-        return int(args.func(args) or 0)
-    except (ValueError, KeyError, FileNotFoundError, RuntimeError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"doduo {args.command}: error: {msg}", file=sys.stderr)
+        with warnings.catch_warnings():
+            warnings.showwarning = notice
+            code = int(args.func(args) or 0)
+            sys.stdout.flush()  # a closed pipe (`doduo models | head`) surfaces here, not at exit
+        return code
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # the reader left: stop quietly (Python's documented recipe)
+        return 1
+    except _errors() as exc:
+        print(f"doduo {name}: error: {_one_line(exc)}", file=sys.stderr)
         return 1
 
 

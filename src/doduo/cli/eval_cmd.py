@@ -8,6 +8,8 @@ import re
 from pathlib import Path
 from typing import Optional
 
+from .common import device, positive_float, positive_int
+
 SUMMARY_KEYS = ("aj_oracle", "aj_honest", "delta_avg", "oa_honest", "ad")
 
 
@@ -21,12 +23,12 @@ def register(subparsers) -> None:
     t.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
     t.add_argument("--query-mode", choices=("first", "strided"), default="first")
     t.add_argument("--resolution", type=int, default=256, help="evaluation raster side (TAP-Vid: 256)")
-    t.add_argument("--fb-threshold", type=float, default=4.0,
+    t.add_argument("--fb-threshold", type=positive_float, default=4.0,
                    help="forward-backward occlusion threshold in raster px (honest AJ); default 4")
     t.add_argument("--conf-threshold", type=float, default=None, help="also occlude when confidence is below this")
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
-    t.add_argument("--max-videos", type=int, default=None, help="evaluate only the first N videos")
-    t.add_argument("--device", default="cpu")
+    t.add_argument("--max-videos", type=positive_int, default=None, help="evaluate only the first N videos")
+    t.add_argument("--device", type=device, default="cpu")
     t.add_argument("--json", required=True,
                    help="output JSON (per-video + mean); OUT.partial.json holds progress (OUT.partial.rankR.json under "
                         "torchrun, which shards the videos over its processes)")
@@ -43,14 +45,14 @@ def register(subparsers) -> None:
     b.add_argument("--only", nargs="+", default=None, help="run only these benchmarks (motorcycle, castle, stress)")
     b.add_argument("--append", action="store_true",
                    help="add these models to the results already in --json (same settings) instead of replacing them")
-    b.add_argument("--device", default="cpu")
+    b.add_argument("--device", type=device, default="cpu")
     b.add_argument("--bf16", action="store_true", help="run the (Doduo-style) models in bf16 mode; rows named 'NAME (bf16)'")
     b.add_argument("--quiet", action="store_true", help="no progress bars")
     b.set_defaults(func=_benchmarks)
     c = sub.add_parser("export-castle", help="write ViSP Castle-simu as a TAP-Vid pickle (DAVIS layout)")
     c.add_argument("output", help="output .pkl")
-    c.add_argument("--points", type=int, default=256, help="query points (default 256)")
-    c.add_argument("--stride", type=int, default=1, help="use every k-th frame (default 1: all 40)")
+    c.add_argument("--points", type=positive_int, default=256, help="query points (default 256)")
+    c.add_argument("--stride", type=positive_int, default=1, help="use every k-th frame (default 1: all 40)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--root", default=None, help="Castle-simu folder (default: Debian visp-images-data location)")
     c.set_defaults(func=_export_castle)

@@ -4,19 +4,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
-from .common import add_model_options, load_model
+from .common import add_model_options, check_output_folder, check_outputs, load_model, positive_int
 
 
 def _run_match(args: argparse.Namespace) -> int:
     from doduo.io import to_pair
-    from doduo.pair_outputs import write_pair_outputs
+    from doduo.pair_outputs import PAIR_FILES, write_pair_outputs
 
     def log(msg: str) -> None:
         if not args.quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    src, dst = to_pair(args.src, args.dst)  # bad input fails here, before the model loads
+    check_output_folder(args.output)
+    check_outputs([Path(args.output) / n for n in PAIR_FILES], [args.src, args.dst])
+    src, dst = to_pair(args.src, args.dst)  # bad input fails here, before the model loads or -o is made
     log(f"loading {args.model or 'the default model'} ...")
     model = load_model(args)
     summary = write_pair_outputs(model, src, dst, args.output, n_points=args.points, log=log)
@@ -43,7 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("dst", help="target image file")
     p.add_argument("-o", "--output", required=True, help="output folder")
     add_model_options(p)
-    p.add_argument("--points", type=int, default=60, help="number of correspondences drawn in matches.png")
+    p.add_argument("--points", type=positive_int, default=60, help="number of correspondences drawn in matches.png")
     p.add_argument("--quiet", action="store_true", help="no status messages on stderr (the summary still prints)")
     p.set_defaults(func=_run_match)
     d = sub.add_parser("download", help="fetch weights from their online source (needs network)")

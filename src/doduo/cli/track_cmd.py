@@ -4,48 +4,51 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .common import check_outputs, device, nonnegative_int, positive_float, positive_int
+
 
 def register(subparsers) -> None:
     """Add the ``track`` command."""
     p = subparsers.add_parser("track", help="track points through a video by direct query-frame matching")
     p.add_argument("video", help="video file (anything OpenCV decodes: mp4, avi, ...)")
-    p.add_argument("--query-frame", type=int, default=0, help="index of the frame the points are given in (default 0)")
+    p.add_argument("--query-frame", type=nonnegative_int, default=0, help="index of the frame the points are given in (default 0)")
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--points", help="points file: .npy [N, 2] or text/CSV with 'x, y' rows (pixels of the query frame)")
-    src.add_argument("--grid", type=int, help="track an N x N grid of points")
-    p.add_argument("-o", "--output", required=True, help="output prefix: writes OUT.npz and OUT.csv")
+    src.add_argument("--grid", type=positive_int, help="track an N x N grid of points")
+    p.add_argument("-o", "--output", required=True, help="output prefix: writes OUT.npz and OUT.csv (OUT's dots are kept)")
     p.add_argument("--overlay", default=None, help="overlay video (.mp4/.avi/.gif); default OUT.mp4, 'none' to skip")
     p.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
-    p.add_argument("--fb-threshold", type=float, default=4.0,
+    p.add_argument("--fb-threshold", type=positive_float, default=4.0,
                    help="forward-backward visibility threshold, px at a 256-px longer side (default 4)")
     p.add_argument("--no-backward", action="store_true", help="skip the backward pass (faster; no occlusion estimate)")
-    p.add_argument("--max-side", type=int, default=None,
+    p.add_argument("--max-side", type=nonnegative_int, default=None,
                    help="longer side of the working resolution (default 256, as TAP-Vid's protocol; 0 = the video's own "
                         "size, slow: cost grows faster than the pixel count); tracks are reported in video pixels")
-    p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
-    p.add_argument("--device", default="cpu")
+    p.add_argument("--max-frames", type=positive_int, default=None, help="stop after this many frames")
+    p.add_argument("--device", type=device, default="cpu")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     import doduo
-    from ..track import DEFAULT_MAX_SIDE, OverlayWriter, grid_points, load_points, save_tracks, track_video, video_info, working_side
+    from ..track import (DEFAULT_MAX_SIDE, OverlayWriter, grid_points, load_points, output_paths, save_tracks, track_video,
+                         video_info, working_side)
 
+    npz, csv_path, mp4 = output_paths(args.output, ".npz", ".csv", ".mp4")
+    overlay_path = None if (args.overlay or "").lower() == "none" else Path(args.overlay or mp4)
+    check_outputs([npz, csv_path] + ([overlay_path] if overlay_path else []), [args.video, args.points])
+    if args.max_frames is not None and args.query_frame >= args.max_frames:
+        raise ValueError(f"--query-frame {args.query_frame} is beyond --max-frames {args.max_frames}")
     info = video_info(args.video)
     points = load_points(args.points) if args.points else grid_points(info["height"], info["width"], args.grid)
     model = doduo.load(args.model, device=args.device)
     max_side = DEFAULT_MAX_SIDE if args.max_side is None else args.max_side
-    if max_side < 0:
-        raise ValueError(f"--max-side must be >= 0, got {max_side}")
     if not args.quiet:
         with working_side(model, max_side):
             wh, ww = model.working_size(info["height"], info["width"])
         print(f"tracking {len(points)} points of frame {args.query_frame} through {info['frames']} frames "
               f"({info['width']}x{info['height']}) at a {ww}x{wh} working resolution", flush=True)
-    out = Path(args.output)
-    base = out.with_suffix("") if out.suffix in (".npz", ".csv") else out
-    overlay_path = None if (args.overlay or "").lower() == "none" else Path(args.overlay or base.with_suffix(".mp4"))
     writer = OverlayWriter(overlay_path, info["fps"], len(points)) if overlay_path else None
     try:
         res = track_video(model, args.video, args.query_frame, points, fb_threshold=None if args.no_backward else args.fb_threshold,
@@ -53,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if writer is not None:
             writer.close()
-    npz, csv_path = save_tracks(res, base)
+    npz, csv_path = save_tracks(res, args.output)
     n, t = res.visible.shape
     print(f"tracked {n} points through {t} frames ({100 * res.visible.mean():.1f}% visible): {npz}, {csv_path}"
           + (f", {overlay_path}" if overlay_path else ""))

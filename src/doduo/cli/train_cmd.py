@@ -3,32 +3,41 @@ from __future__ import annotations
 
 import argparse
 
+from .common import nonnegative_int, positive_int
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the training commands."""
     p = subparsers.add_parser("train", help="self-supervised training on raw video (see docs/training.md)")
     p.add_argument("config", help="YAML config (e.g. configs/default.yaml)")
     p.add_argument("overrides", nargs="*", help="key=value overrides, e.g. optim.steps=100 data.batch_size=2")
-    p.add_argument("--resume", action="store_true", help="continue the run in out_dir from its last checkpoint")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="continue the run in out_dir from its last checkpoint (its config must be unchanged)")
+    mode.add_argument("--overwrite", action="store_true",
+                      help="start afresh in an out_dir that holds a run, deleting that run's files")
+    p.add_argument("--allow-config-change", action="store_true",
+                   help="with --resume: go on with a changed config (recorded as config.resume_stepN.yaml beside "
+                        "the original config.yaml)")
     p.set_defaults(func=_train)
 
     c = subparsers.add_parser("train-cache", help="precompute frozen features + segments of a training config")
     c.add_argument("config")
     c.add_argument("overrides", nargs="*")
-    c.add_argument("--batch", type=int, default=4, help="frames per backbone batch")
+    c.add_argument("--batch", type=positive_int, default=4, help="frames per backbone batch")
     c.set_defaults(func=_cache)
 
     pl = subparsers.add_parser("train-plot", help="plot loss curves of runs (metrics.csv) to a PNG")
     pl.add_argument("csv", nargs="+", help="metrics.csv files or run folders")
     pl.add_argument("-o", "--out", default="loss_curves.png")
-    pl.add_argument("--smooth", type=int, default=1, help="moving-average window (log rows)")
+    pl.add_argument("--smooth", type=positive_int, default=1, help="moving-average window (log rows)")
     pl.set_defaults(func=_plot)
 
     e = subparsers.add_parser("train-export", help="export a run's last checkpoint (or a snapshot) to .safetensors + .json")
     e.add_argument("run", help="run folder (holds config.yaml and last.pt)")
     e.add_argument("-o", "--out", required=True, help="output .safetensors path")
     e.add_argument("--snapshot", help="export this snapshot of the run (snapshots/step_XXXXXX.safetensors) instead of last.pt")
-    e.add_argument("--steps-before", type=int, help="training steps already in model.init (when its file does not say)")
+    e.add_argument("--steps-before", type=nonnegative_int, help="training steps already in model.init (when its file does not say)")
     e.set_defaults(func=_export)
 
     v = subparsers.add_parser("train-validate", help="score weights by the fixed model-selection rule (held-out photos)")
@@ -40,8 +49,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _train(args: argparse.Namespace) -> int:
     from ..train import Trainer, load_config
 
+    from ..train.run_folder import check_run_folder
+
+    if args.allow_config_change and not args.resume:
+        raise ValueError("--allow-config-change applies to --resume only")
     cfg = load_config(args.config, args.overrides)
-    out = Trainer(cfg).run(resume=args.resume)
+    check_run_folder(cfg.out_dir, cfg, args.resume, args.overwrite, args.allow_config_change)  # before models load
+    out = Trainer(cfg).run(resume=args.resume, overwrite=args.overwrite, allow_config_change=args.allow_config_change)
     print(f"run folder: {out}")
     return 0
 

@@ -8,24 +8,16 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Union
+
+from ..atomic import atomic_write
 
 
 def write_json_atomic(path: Union[str, os.PathLike], obj: Any) -> None:
     """Write ``obj`` as JSON to ``path`` atomically (readers never see a partial file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=1, sort_keys=False)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_write(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=1, sort_keys=False))
 
 
 class ResumeFile:

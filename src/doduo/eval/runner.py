@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Sequence, Union
@@ -19,7 +18,9 @@ from typing import Optional, Sequence, Union
 import numpy as np
 from tqdm.auto import tqdm
 
+from ..atomic import atomic_write
 from ..base import CorrespondenceModel
+from .fingerprint import data_sha256, file_sha256, model_sha256
 from .protocol import ProtocolConfig, evaluate_video
 from .resume import ResumeFile, write_json_atomic
 from .tapvid import load_tapvid_pickle, prepare_video
@@ -84,13 +85,19 @@ def evaluate_shard(
     config are reused too, so a run resumes whatever the number of processes before and now.
     """
     config = config or ProtocolConfig()
+    if max_videos is not None and max_videos < 1:
+        raise ValueError(f"max_videos must be >= 1, got {max_videos}")
     if isinstance(data, (str, os.PathLike)):
         source = str(Path(data).resolve())
+        digest = file_sha256(data)
         data = load_tapvid_pickle(data)
     else:
         source = "<in-memory>"
+        digest = data_sha256(data)
     names = list(data)[: max_videos or None]
+    check_evaluable(data, names, source)
     run_config = {"model": model_name, "data": source, "resolution": list(resolution), "videos": names,
+                  "data_sha256": digest, "weights_sha256": model_sha256(model),
                   **{k: (list(map(list, v)) if k == "gap_buckets" else v) for k, v in vars(config).items()}}
     store = ResumeFile(resume_path, run_config) if resume_path else None
     done: dict[str, dict] = {}
@@ -130,6 +137,16 @@ def evaluate_shard(
         if store is not None:
             store.add(name, per_video[name])
     return ShardResult(config=run_config, per_video=per_video, predictions=predictions)
+
+
+def check_evaluable(data: dict[str, dict], names: Sequence[str], source: str) -> None:
+    """Raise a ValueError when ``names`` of ``data`` hold nothing to score (no videos, or no visible point)."""
+    if not names:
+        raise ValueError(f"{source} holds no videos: nothing to evaluate")
+    visible = sum(int((~np.asarray(data[n]["occluded"], dtype=bool)).any(axis=1).sum()) for n in names)
+    if visible == 0:
+        raise ValueError(f"{source}: every track of the {len(names)} video(s) is occluded in every frame, so there is "
+                         "no query point to evaluate (check the 'occluded' arrays: True means hidden)")
 
 
 def merge_shards(shards: Sequence[ShardResult]) -> tuple[dict, dict[str, dict]]:
@@ -200,15 +217,8 @@ def _parts_dir(predictions_path: Union[str, os.PathLike]) -> Path:
 
 
 def _write_npz_atomic(path: Path, arrays: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_write(path) as tmp, open(tmp, "wb") as f:
+        np.savez_compressed(f, **arrays)
 
 
 def _read_part(path: Optional[Path], tag: str) -> Optional[dict]:

@@ -12,9 +12,11 @@ pixel centres at integers (:mod:`doduo.conventions`), so a raster point ``r`` is
 sampled queries half a pixel off this convention (a -0.5 px offset); doduo queries the model at
 ``r - 0.5`` and reports tracks back in raster coordinates, as the metric expects.
 
-Pickles are Python object streams: only open TAP-Vid files you downloaded from the official
-source. They are the one place doduo calls ``pickle.load``, because the dataset is released in
-that format and nothing else.
+Pickles are Python object streams that can name any function to call. TAP-Vid is released only in
+that format, so :func:`load_tapvid_pickle` reads it with :class:`RestrictedUnpickler`, which admits
+only what the official files hold — numpy arrays and dtypes, builtin containers, numbers, strings
+and bytes — and refuses every other global before it is imported or called: a crafted file cannot
+run code.
 """
 from __future__ import annotations
 
@@ -59,20 +61,47 @@ def pixel_to_raster(points: np.ndarray) -> np.ndarray:
     return np.asarray(points, dtype=np.float64) + PIXEL_CENTRE_OFFSET
 
 
+# (module, name) globals a TAP-Vid pickle may reference: numpy 1.x and 2.x array / scalar / dtype
+# reconstruction, protocol-2 bytes, and builtin containers / numbers. Nothing else is imported.
+ALLOWED_GLOBALS = frozenset({
+    *((m, n) for m in ("numpy.core.multiarray", "numpy._core.multiarray") for n in ("_reconstruct", "scalar")),
+    ("numpy.core.numeric", "_frombuffer"), ("numpy._core.numeric", "_frombuffer"),
+    ("numpy", "ndarray"), ("numpy", "dtype"), ("_codecs", "encode"), ("collections", "OrderedDict"),
+    *(("builtins", n) for n in ("set", "frozenset", "bytearray", "complex", "list", "dict", "tuple", "str", "bytes",
+                                "int", "float", "bool")),
+})
+
+
+class RestrictedUnpickler(pickle.Unpickler):
+    """``pickle.Unpickler`` that resolves only :data:`ALLOWED_GLOBALS`; any other global raises
+    ``pickle.UnpicklingError`` before it is imported."""
+
+    def find_class(self, module: str, name: str):
+        if (module, name) not in ALLOWED_GLOBALS:
+            raise pickle.UnpicklingError(f"refusing {module}.{name}: a TAP-Vid file holds only numpy arrays, "
+                                         "numbers, strings, bytes and containers")
+        return super().find_class(module, name)
+
+
 def load_tapvid_pickle(path: Union[str, os.PathLike]) -> dict[str, dict]:
     """Read a TAP-Vid pickle into ``{name: {'video', 'points', 'occluded'}}`` (frames decoded).
 
-    Note: this uses ``pickle.load``, which can run code embedded in the file; TAP-Vid is only
-    distributed as pickles, so open only the official files (or ones you wrote yourself).
+    The file is read with :class:`RestrictedUnpickler`: a pickle that references anything but
+    numpy arrays, dtypes, builtin containers, numbers, strings and bytes is refused, so no code in
+    it runs.
 
     Raises:
         FileNotFoundError: when the file is missing.
-        ValueError: when the content is not in the TAP-Vid layout.
+        ValueError: when the file is not a readable pickle of that content, or not in the TAP-Vid layout.
     """
     if not os.path.isfile(path):
         raise FileNotFoundError(f"TAP-Vid file not found: {path}")
-    with open(path, "rb") as f:
-        data = pickle.load(f)  # noqa: S301 - the official dataset format (see the docstring)
+    try:
+        with open(path, "rb") as f:
+            data = RestrictedUnpickler(f).load()
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, TypeError, ValueError,
+            KeyError, MemoryError) as exc:  # what a damaged or foreign pickle raises
+        raise ValueError(f"{path}: not a readable TAP-Vid pickle ({type(exc).__name__}: {exc})") from None
     if isinstance(data, dict) and "video" in data and "points" in data:
         data = [data]
     if isinstance(data, (list, tuple)):
@@ -82,19 +111,28 @@ def load_tapvid_pickle(path: Union[str, os.PathLike]) -> dict[str, dict]:
     return {str(name): _check_entry(str(name), entry) for name, entry in data.items()}
 
 
-def _decode_frames(frames) -> np.ndarray:
+def _decode_frames(name: str, frames) -> np.ndarray:
     if isinstance(frames, np.ndarray) and frames.dtype == np.uint8 and frames.ndim == 4:
         return frames
-    decoded = [np.asarray(Image.open(io.BytesIO(f)).convert("RGB")) if isinstance(f, (bytes, bytearray)) else np.asarray(f) for f in frames]
-    return np.stack(decoded).astype(np.uint8)
+    try:
+        decoded = [np.asarray(Image.open(io.BytesIO(f)).convert("RGB")) if isinstance(f, (bytes, bytearray)) else np.asarray(f)
+                   for f in frames]
+        if not decoded:
+            raise ValueError("no frames")
+        return np.stack(decoded).astype(np.uint8)
+    except (OSError, ValueError, TypeError, Image.DecompressionBombError) as exc:
+        raise ValueError(f"video {name!r}: cannot decode its frames ({exc})") from None
 
 
 def _check_entry(name: str, entry) -> dict:
     if not isinstance(entry, dict) or not {"video", "points", "occluded"} <= set(entry):
         raise ValueError(f"video {name!r}: expected keys 'video', 'points', 'occluded'")
-    video = _decode_frames(entry["video"])
-    points = np.asarray(entry["points"], dtype=np.float64)
-    occluded = np.asarray(entry["occluded"], dtype=bool)
+    video = _decode_frames(name, entry["video"])
+    try:
+        points = np.asarray(entry["points"], dtype=np.float64)
+        occluded = np.asarray(entry["occluded"], dtype=bool)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"video {name!r}: points / occluded are not numeric arrays ({exc})") from None
     t = video.shape[0]
     if video.ndim != 4 or video.shape[-1] != 3:
         raise ValueError(f"video {name!r}: frames must be [T, H, W, 3], got {video.shape}")
@@ -178,6 +216,8 @@ def iter_videos(data: dict[str, dict], query_mode: str = "first", resolution: tu
 
 def write_tapvid_pickle(path: Union[str, os.PathLike], videos: dict[str, dict]) -> None:
     """Write videos ``{name: {'video', 'points' (normalized), 'occluded'}}`` in the DAVIS layout."""
-    with open(path, "wb") as f:
+    from ..atomic import atomic_write
+
+    with atomic_write(path) as tmp, open(tmp, "wb") as f:
         pickle.dump({k: {"video": np.asarray(v["video"], np.uint8), "points": np.asarray(v["points"], np.float32),
                          "occluded": np.asarray(v["occluded"], bool)} for k, v in videos.items()}, f)

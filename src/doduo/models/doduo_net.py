@@ -13,7 +13,7 @@ from torch import nn
 
 from ..conventions import coords_grid, upsample_flow
 from .encoder import CNNEncoder
-from .matching import Matching, match_candidates
+from .matching import Matching, check_ratio, match_candidates
 from .position import add_window_position
 from .transformer import FeatureTransformer
 
@@ -92,7 +92,7 @@ class DoduoNet(nn.Module):
         self.dino = prior
         if prior is not None:
             prior.requires_grad_(False)
-        self.candidate_ratio = candidate_ratio
+        self.candidate_ratio = check_ratio(candidate_ratio)
         self.chunk_budget = chunk_budget
         self.widen_ties = True  # exact tie handling; graph export (doduo.export) turns it off
 

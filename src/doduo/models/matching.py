@@ -47,6 +47,39 @@ def quantile_rank(n: int, q: float, dtype=torch.float32) -> tuple[int, torch.Ten
     return lo, rank - lo
 
 
+def check_ratio(ratio: Optional[float], allow_none: bool = False) -> Optional[float]:
+    """``ratio`` as a float in (0, 1] (None when allowed); else a ValueError saying what is accepted."""
+    if ratio is None and allow_none:
+        return None
+    try:
+        r = float(ratio)
+    except (TypeError, ValueError):
+        r = float("nan")
+    if not 0.0 < r <= 1.0:  # also refuses NaN
+        raise ValueError(f"candidate_ratio must be in (0, 1] (share of target cells kept, e.g. 0.01), got {ratio!r}")
+    return r
+
+
+def candidate_count(n: int, ratio: float) -> int:
+    """Targets kept per source cell among ``n`` distinct affinities (the threshold of :func:`row_threshold`)."""
+    lo, weight = quantile_rank(n, 1.0 - ratio)
+    k = n - lo  # the threshold lies between the k-th and (k-1)-th largest values
+    return k if float(weight) == 0.0 or k < 2 else k - 1
+
+
+def min_grid_cells(ratio: float, candidates: int = 2) -> int:
+    """The fewest 1/8 grid cells for which every source cell keeps at least ``candidates`` targets.
+
+    Below it a soft-argmax over a single candidate gives confidence 1 and a flow that does not
+    depend on the flow network (:attr:`doduo.base.CorrespondenceModel.min_pixels`).
+    """
+    ratio = check_ratio(ratio)
+    n = max(1, int((candidates - 1) / ratio) - 1)  # below the answer (kept is about ceil(ratio (n - 1)))
+    while candidate_count(n, ratio) < candidates:
+        n += 1
+    return n
+
+
 def row_threshold(aff: torch.Tensor, q: float) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Per-row ``torch.quantile(aff, q, dim=-1)`` (linear interpolation), via top-k.
 

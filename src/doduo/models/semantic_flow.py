@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from .doduo_net import STRIDE, DoduoNet, ImageState, NetOutput, flow_from_features
+from .matching import check_ratio
 
 
 class SemanticFlowNet(nn.Module):
@@ -24,7 +25,7 @@ class SemanticFlowNet(nn.Module):
     def __init__(self, prior: nn.Module, candidate_ratio: Optional[float] = 0.01, chunk_budget: int = 1 << 24):
         super().__init__()
         self.dino = prior.requires_grad_(False)
-        self.candidate_ratio = candidate_ratio
+        self.candidate_ratio = check_ratio(candidate_ratio, allow_none=True)
         self.chunk_budget = chunk_budget
 
     check_size = staticmethod(DoduoNet.check_size)

@@ -264,15 +264,23 @@ def track_points(
     return PointTracks(tracks=tracks, visible=visible, confidence=conf, fb_error=fb, queries=q)
 
 
+def output_paths(out: Union[str, os.PathLike], *suffixes: str) -> tuple[Path, ...]:
+    """``OUT`` + each suffix; a trailing ``.npz`` / ``.csv`` of ``out`` is dropped, any other dot is kept.
+
+    So ``-o o/cam.1`` and ``-o o/cam.2`` give ``o/cam.1.npz`` and ``o/cam.2.npz``, not the same file.
+    """
+    out = Path(out)
+    base = out.with_suffix("") if out.suffix in (".npz", ".csv") else out
+    return tuple(base.with_name(base.name + s) for s in suffixes)
+
+
 def save_tracks(result: TrackResult, out: Union[str, os.PathLike]) -> tuple[Path, Path]:
     """Write ``OUT.npz`` (tracks, visible, confidence, fb_error, query_frame) and ``OUT.csv``.
 
     The CSV has one row per (point, frame): ``point,frame,x,y,visible,confidence``.
     """
-    out = Path(out)
-    base = out.with_suffix("") if out.suffix in (".npz", ".csv") else out
-    base.parent.mkdir(parents=True, exist_ok=True)
-    npz, csv_path = base.with_suffix(".npz"), base.with_suffix(".csv")
+    npz, csv_path = output_paths(out, ".npz", ".csv")
+    npz.parent.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(npz, tracks=result.tracks.astype(np.float32), visible=result.visible, confidence=result.confidence.astype(np.float32),
                         fb_error=result.fb_error.astype(np.float32), query_frame=result.query_frame, fps=result.fps)
     with open(csv_path, "w", newline="") as f:

@@ -68,17 +68,46 @@ def load_points(path: Union[str, os.PathLike]) -> np.ndarray:
     if not path.is_file():
         raise FileNotFoundError(f"points file not found: {path}")
     if path.suffix == ".npy":
-        pts = np.load(path, allow_pickle=False)
+        try:
+            pts = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{path}: not a numeric .npy array ({exc})") from None
+        if not np.issubdtype(np.asarray(pts).dtype, np.number):
+            raise ValueError(f"{path}: expected a numeric [N, 2] array, got dtype {pts.dtype}")
     else:
-        rows = []
-        for line in path.read_text().splitlines():
-            parts = [p for p in line.replace(",", " ").split() if p]
-            try:
-                rows.append([float(parts[0]), float(parts[1])])
-            except (ValueError, IndexError):
-                continue  # header or blank line
-        pts = np.array(rows)
+        pts = np.array(_text_points(path))
     pts = np.asarray(pts, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) == 0:
         raise ValueError(f"{path}: expected N rows of 'x, y' pixel coordinates, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise ValueError(f"{path}: points must be finite numbers")
     return pts
+
+
+def _text_points(path: Path) -> list[list[float]]:
+    """Rows ``x, y`` of a text/CSV file; blank lines and one header line before the first row are skipped.
+
+    Any other row that is not two numbers is an error naming its line (skipping it would shift
+    the ids of the points after it).
+    """
+    rows: list[list[float]] = []
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file of 'x, y' rows") from None
+    header_allowed = True
+    for number, line in enumerate(lines, 1):
+        parts = line.replace(",", " ").split()
+        if not parts:
+            continue
+        try:
+            values = [float(v) for v in parts]
+        except ValueError:
+            values = None
+        if values is None and header_allowed and not rows:
+            header_allowed = False
+            continue
+        if values is None or len(values) != 2:
+            raise ValueError(f"{path} line {number}: expected two numbers 'x, y', got {line.strip()!r}")
+        rows.append(values)
+    return rows

@@ -24,6 +24,8 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from ..atomic import atomic_write
+
 
 class StaleCacheError(RuntimeError):
     """The cache folder was made with another backbone / weights."""
@@ -109,11 +111,9 @@ class FeatureCache:
         """Store tensors atomically (temp file + rename)."""
         fk = self.full_key(key, grid)
         p = self.path(fk)
-        p.parent.mkdir(parents=True, exist_ok=True)
         tensors = {k: v.detach().cpu().contiguous() for k, v in tensors.items()}
-        tmp = p.with_suffix(f".tmp{os.getpid()}")
-        save_file(tensors, tmp, metadata={"key": fk, "sha256": _digest(tensors)})
-        os.replace(tmp, p)
+        with atomic_write(p) as tmp:
+            save_file(tensors, tmp, metadata={"key": fk, "sha256": _digest(tensors)})
 
 
 def _read_metadata(fh) -> dict:

@@ -15,6 +15,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..atomic import atomic_write
+from ..checkpoint import CheckpointError
+
 CKPT_NAME = "last.pt"
 
 
@@ -60,9 +63,8 @@ def save_checkpoint(path: str | os.PathLike, net: nn.Module, optimizer: torch.op
         "rng": rng_state(),
         "extra": extra or {},
     }
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    with atomic_write(path) as tmp:
+        torch.save(payload, tmp)
     return path
 
 
@@ -71,12 +73,31 @@ def load_checkpoint(path: str | os.PathLike, net: nn.Module, optimizer: torch.op
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}; start without --resume")
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    missing, unexpected = net.load_state_dict(ckpt["model"], strict=False)
-    missing = [k for k in missing if not k.startswith("dino.")]
-    if missing or unexpected:
-        raise ValueError(f"checkpoint {path} does not fit the model (missing {missing[:3]}, unexpected {unexpected[:3]})")
-    optimizer.load_state_dict(ckpt["optimizer"])
-    scheduler.load_state_dict(ckpt["scheduler"])
-    set_rng_state(ckpt["rng"])
+    ckpt = read_checkpoint(path)
+    from ..checkpoint import load_into
+
+    load_into(net, ckpt["model"], path, strict_prior=False)  # every trainable tensor, names and shapes checked
+    try:
+        optimizer.load_state_dict(ckpt["optimizer"])
+        scheduler.load_state_dict(ckpt["scheduler"])
+        set_rng_state(ckpt["rng"])
+    except (KeyError, ValueError, RuntimeError, TypeError) as exc:
+        raise CheckpointError(f"checkpoint {path}: its optimizer / scheduler / RNG state does not fit this run "
+                              f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+    return ckpt
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict:
+    """A training checkpoint (``torch.load(weights_only=True)``), its required entries checked; a damaged
+    or foreign file raises :class:`doduo.checkpoint.CheckpointError` naming it."""
+    path = Path(path)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - truncated file, foreign pickle, code in the file
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CheckpointError(f"cannot read the training checkpoint {path} ({first}); it is damaged: restore it, "
+                              "or start the run afresh (--overwrite)") from None
+    need = ("step", "model", "optimizer", "scheduler", "rng")
+    if not isinstance(ckpt, dict) or any(k not in ckpt for k in need) or not isinstance(ckpt["model"], dict):
+        raise CheckpointError(f"{path} is not a doduo training checkpoint (needs {', '.join(need)})")
     return ckpt

@@ -183,10 +183,15 @@ def apply_overrides(data: dict, overrides: Sequence[str]) -> dict:
         parts = key.strip().split(".")
         node = data
         for p in parts[:-1]:
-            node = node.setdefault(p, {})
             if not isinstance(node, dict):
-                raise ValueError(f"override {key!r}: {p!r} is not a section")
-        value = yaml.safe_load(raw) if raw.strip() else ""
+                break
+            node = node.setdefault(p, {})
+        if not isinstance(node, dict) or not all(parts):
+            raise ValueError(f"override {key!r}: {'.'.join(parts[:-1])!r} is not a config section")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError as exc:
+            raise ValueError(f"override {item!r}: the value is not valid YAML ({str(exc).splitlines()[0]})") from None
         node[parts[-1]] = raw if isinstance(value, (dict,)) else value
     return data
 
@@ -197,7 +202,36 @@ def load_config(path: Optional[Union[str, os.PathLike]] = None, overrides: Seque
     if path is not None:
         _merge(base, read_yaml(Path(path)))
     apply_overrides(base, overrides)
-    return from_dict(TrainConfig, base)
+    return validate(from_dict(TrainConfig, base))
+
+
+# settings that must be at least this (integers); checked when a config is read
+MINIMUMS = {"optim.steps": 1, "checkpoint_every": 1, "log_every": 1, "snapshot_every": 0, "data.batch_size": 1,
+            "data.num_workers": 0, "data.max_segments": 1, "data.kmeans_clusters": 1, "data.frame_stride": 1,
+            "data.max_frames_per_clip": 0, "data.crops_per_frame": 0, "optim.warmup_steps": 0, "optim.cosine_steps": 0,
+            "loss.top_k": 1, "threads": 0, "synthetic.holdout_every": 0, "synthetic.max_layers": 0}
+
+
+def validate(cfg: TrainConfig) -> TrainConfig:
+    """Raise a ValueError naming the first setting out of range (e.g. ``checkpoint_every: 0``); returns ``cfg``."""
+    for key, low in MINIMUMS.items():
+        node: Any = cfg
+        for part in key.split("."):
+            node = getattr(node, part)
+        if node < low:
+            raise ValueError(f"{key} must be >= {low}, got {node}")
+    r = cfg.model.candidate_ratio
+    if not 0.0 < r <= 1.0:
+        raise ValueError(f"model.candidate_ratio must be in (0, 1] (share of target cells kept, e.g. 0.01), got {r}")
+    if not 0.0 <= cfg.synthetic.ratio <= 1.0:
+        raise ValueError(f"synthetic.ratio must be in [0, 1], got {cfg.synthetic.ratio}")
+    if not cfg.optim.lr > 0:
+        raise ValueError(f"optim.lr must be > 0, got {cfg.optim.lr}")
+    for key in ("base_size", "crop_size"):
+        size = getattr(cfg.data, key)
+        if len(size) != 2 or min(size) < 16:
+            raise ValueError(f"data.{key} must be [H, W] with sides >= 16, got {size}")
+    return cfg
 
 
 def read_yaml(path: Path, _seen: tuple = ()) -> dict:
@@ -207,7 +241,10 @@ def read_yaml(path: Path, _seen: tuple = ()) -> dict:
         raise FileNotFoundError(f"config file {path} not found")
     if path.resolve() in _seen:
         raise ValueError(f"config {path}: circular 'base'")
-    data = yaml.safe_load(path.read_text()) or {}
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path} is not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: top level must be a mapping")
     parent = data.pop("base", None)

@@ -26,7 +26,9 @@ def resolve_device(name: str, local_rank: int = 0) -> torch.device:
     """``auto`` -> this process's CUDA device if available, else CPU."""
     if name == "auto":
         return torch.device(f"cuda:{local_rank}") if torch.cuda.is_available() else torch.device("cpu")
-    dev = torch.device(name)
+    from ..base import check_device
+
+    dev = check_device(name)  # a one-line ValueError for a device this build or machine lacks
     if dev.type == "cuda" and dev.index is None:
         dev = torch.device(f"cuda:{local_rank}")
     return dev

@@ -13,6 +13,7 @@ from typing import Optional
 import torch
 from safetensors.torch import save_file
 
+from ..atomic import atomic_write
 from .checkpoint import trainable_state
 from .config import TrainConfig, to_dict
 
@@ -55,11 +56,13 @@ def export_weights(net: torch.nn.Module, cfg: TrainConfig, step: int, path: str 
     path.parent.mkdir(parents=True, exist_ok=True)
     config = {**model_config(cfg, step), **(extra or {})}
     tensors = {k: v.detach().float().cpu().contiguous() for k, v in trainable_state(net).items()}
-    tmp = path.with_name(f".{path.name}.tmp")
-    save_file(tensors, tmp, metadata={"doduo_config": json.dumps(config)})
-    os.replace(tmp, path)
+    if not tensors:
+        raise ValueError("the network has no trainable tensors to export")
     sidecar = path.with_suffix(".json")
-    sidecar.write_text(json.dumps({**config, "train_config": to_dict(cfg)}, indent=2) + "\n")
+    with atomic_write(sidecar) as tmp:
+        tmp.write_text(json.dumps({**config, "train_config": to_dict(cfg)}, indent=2) + "\n")
+    with atomic_write(path) as tmp:
+        save_file(tensors, tmp, metadata={"doduo_config": json.dumps(config)})
     return path
 
 
@@ -78,10 +81,15 @@ def export_run(run: str | os.PathLike, out: str | os.PathLike, snapshot: Optiona
     import re
 
     from ..checkpoint import load_into, read_weights
+    from .checkpoint import read_checkpoint
     from .config import load_config
+    from .run_folder import config_record
 
     run = Path(run)
-    cfg = load_config(run / "config.yaml")
+    record = config_record(run)
+    if not record.is_file():
+        raise FileNotFoundError(f"{run} is not a run folder (no {record.name})")
+    cfg = load_config(record)
     if net is None:
         from .trainer import build_network
 
@@ -94,8 +102,8 @@ def export_run(run: str | os.PathLike, out: str | os.PathLike, snapshot: Optiona
         load_into(net, sd, snapshot, strict_prior=False)
         step = int(found.group(1))
     else:
-        ckpt = torch.load(run / "last.pt", map_location="cpu", weights_only=True)
-        load_into(net, ckpt["model"], run / "last.pt", strict_prior=False)
+        ckpt = read_checkpoint(run / "last.pt")
+        load_into(net, ckpt["model"], run / "last.pt", strict_prior=False)  # every trainable tensor, or an error
         step = int(ckpt["step"])
     extra = None if steps_before is None else {"trained_steps_total": int(steps_before) + step}
     return export_weights(net, cfg, step, out, extra=extra)

@@ -6,6 +6,8 @@ import os
 from pathlib import Path
 from typing import Optional, Sequence
 
+from ..atomic import atomic_write
+
 
 class MetricsLog:
     """Append rows of scalars to ``<run>/metrics.csv`` (header from the first row; resume-safe).
@@ -39,12 +41,10 @@ class MetricsLog:
         self._rewrite(rows)
 
     def _rewrite(self, rows: list[dict]) -> None:
-        tmp = self.path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as fh:
+        with atomic_write(self.path) as tmp, open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=self.fields)
             w.writeheader()
             w.writerows(rows)
-        os.replace(tmp, self.path)
 
     def log(self, row: dict[str, Optional[float]]) -> None:
         """Append one row (must contain ``step``; ``None`` = not measured at this step, an empty cell)."""

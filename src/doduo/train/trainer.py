@@ -24,7 +24,7 @@ from torch.utils.data import DataLoader, Dataset
 from ..io import normalize
 from .cache import FeatureCache, weights_hash
 from .checkpoint import CKPT_NAME, load_checkpoint, save_checkpoint
-from .config import TrainConfig, save_config
+from .config import TrainConfig, validate
 from .data import PositionSampler, one_hot_segments
 from .distributed import DistInfo, all_reduce_mean, barrier, cleanup, init_distributed
 from .export import export_weights
@@ -33,6 +33,7 @@ from .metrics import MetricsLog
 from .motion import moving_masks_batch
 from .losses import flow_loss
 from .objective import compute_losses
+from .run_folder import check_run_folder, start_run_folder
 from .schedule import lr_factor
 from .segment import FeatureSegmenter
 from .sources import Clip, discover_clips
@@ -95,7 +96,7 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, net: Optional[nn.Module] = None, backbone: Optional[nn.Module] = None,
                  clips: Optional[Sequence[Clip]] = None) -> None:
-        self.cfg = cfg
+        self.cfg = validate(cfg)
         self.info: DistInfo = init_distributed(cfg.device)
         if cfg.threads > 0:
             torch.set_num_threads(cfg.threads)
@@ -205,20 +206,29 @@ class Trainer:
         return terms
 
     # ------------------------------------------------------------------ run
-    def run(self, resume: bool = False) -> Path:
-        """Train until ``optim.steps`` (or a signal); returns the run folder."""
+    def run(self, resume: bool = False, overwrite: bool = False, allow_config_change: bool = False) -> Path:
+        """Train until ``optim.steps`` (or a signal); returns the run folder.
+
+        Args:
+            resume: continue the run in ``out_dir`` from its ``last.pt``; its config must equal the
+                one the run was trained with (see :mod:`doduo.train.run_folder`).
+            overwrite: start afresh in a folder that holds a run, deleting that run's files.
+            allow_config_change: with ``resume``, go on with a config that differs from the record
+                (written beside it as ``config.resume_step{N}.yaml``).
+        """
         cfg, info = self.cfg, self.info
         main = info.is_main
-        if main:
-            self.out_dir.mkdir(parents=True, exist_ok=True)
-            save_config(cfg, self.out_dir / "config.yaml")
+        ckpt_path = self.out_dir / CKPT_NAME
+        if resume and not ckpt_path.is_file():
+            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt_path}; start the run without --resume")
+        changes = check_run_folder(self.out_dir, cfg, resume, overwrite, allow_config_change)
         opt, sched = self._optimizer()
         step = 0
-        ckpt_path = self.out_dir / CKPT_NAME
-        if resume and ckpt_path.is_file():
+        if resume:
             step = int(load_checkpoint(ckpt_path, self.net, opt, sched)["step"])
-        elif resume:
-            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt_path}")
+        if main:
+            start_run_folder(self.out_dir, cfg, resume, overwrite, changes, step)
+        barrier(info)
         model: nn.Module = self.net
         if info.world > 1:
             ids = [info.device.index] if info.device.type == "cuda" else None

@@ -26,6 +26,8 @@ from .page import page_assets
 from .session import ASSETS, ViewerSession
 
 MAX_BODY = 1 << 20  # bytes accepted in a POST body
+LISTEN_BACKLOG = 128  # pending connections the kernel queues while every worker is busy (socketserver's default: 5)
+CONNECTION_TIMEOUT = 30.0  # seconds a connection may sit idle (or send slowly) before it is closed
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; connect-src 'self'; "
        "base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
@@ -155,6 +157,7 @@ def _handler(app: ViewerApp, log: Optional[Callable[[str], None]]) -> type:
     class Handler(BaseHTTPRequestHandler):
         server_version = "doduo-viewer"
         protocol_version = "HTTP/1.1"
+        timeout = CONNECTION_TIMEOUT  # idle keep-alive connections end, their threads with them
         disable_nagle_algorithm = True  # headers and body go out at once (no 40 ms delayed-ACK stalls)
 
         def log_message(self, fmt: str, *args) -> None:
@@ -225,14 +228,21 @@ def _handler(app: ViewerApp, log: Optional[Callable[[str], None]]) -> type:
     return Handler
 
 
+class ViewerHTTPServer(ThreadingHTTPServer):
+    """:class:`ThreadingHTTPServer` with a listen backlog for bursts of clients (one thread per connection)."""
+
+    request_queue_size = LISTEN_BACKLOG
+    daemon_threads = True
+
+
 def make_server(session: ViewerSession, host: str = "127.0.0.1", port: int = 0,
                 log: Optional[Callable[[str], None]] = None) -> ThreadingHTTPServer:
     """A ready (not yet serving) HTTP server; ``port=0`` picks a free port (see ``server.server_port``)."""
+    if not 0 <= int(port) <= 65535:
+        raise ValueError(f"port must be in 0..65535 (0 = any free port), got {port}")
     allowed = {host, *LOOPBACK} if host in LOOPBACK else None
     app = ViewerApp(session, allowed_hosts=allowed)
-    server = ThreadingHTTPServer((host, port), _handler(app, log))
-    server.daemon_threads = True
-    return server
+    return ViewerHTTPServer((host, port), _handler(app, log))
 
 
 def serve_in_thread(server: ThreadingHTTPServer) -> threading.Thread:

@@ -1,0 +1,48 @@
+"""Content fingerprints of a run's inputs (weights and data), so resumed results are never mixed.
+
+A resume record names its model and data file by path; a different checkpoint or data file put
+at the same path must not be merged with the results of the old one. These digests go into the
+record's config (:mod:`doduo.eval.resume`), so a changed file starts the run afresh.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from typing import Mapping, Union
+
+import numpy as np
+import torch
+
+
+def file_sha256(path: Union[str, os.PathLike]) -> str:
+    """SHA-256 of a file's bytes (streamed)."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def _update_tensor(h: "hashlib._Hash", name: str, t: torch.Tensor) -> None:
+    t = t.detach().cpu().contiguous()
+    h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+    h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+
+
+def model_sha256(model: object) -> str:
+    """SHA-256 of a model's class and weights (its ``net``'s state dict; weightless models: the class alone)."""
+    h = hashlib.sha256(f"{type(model).__module__}.{type(model).__qualname__}".encode())
+    net = getattr(model, "net", None)
+    if isinstance(net, torch.nn.Module):
+        for name, t in net.state_dict().items():
+            _update_tensor(h, name, t)
+    return h.hexdigest()
+
+
+def data_sha256(data: Mapping[str, Mapping[str, object]]) -> str:
+    """SHA-256 of an in-memory TAP-Vid dataset ``{name: {'video', 'points', 'occluded'}}``."""
+    h = hashlib.sha256()
+    for name, entry in data.items():
+        h.update(f"{name}|".encode())
+        for key in ("video", "points", "occluded"):
+            a = np.ascontiguousarray(np.asarray(entry[key]))
+            h.update(f"{key}|{a.dtype}|{a.shape}|".encode())
+            h.update(a.tobytes())
+    return h.hexdigest()
