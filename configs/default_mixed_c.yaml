@@ -9,7 +9,7 @@ model:
   init: src/doduo/weights/doduo_dinov2s14.safetensors
 seed: 34567
 optim:
-  steps: 2500
+  steps: 1750   # started as 2500; shortened at step ~830 (resume) when two shared cores made steps 2.5x slower
   lr: 1.0e-4
   warmup_steps: 50
 snapshot_every: 250

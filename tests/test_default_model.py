@@ -7,8 +7,9 @@ Two kinds of bound:
   margin, so a swapped, damaged or retrained-worse weights file fails here (the previous default,
   stage 2, fails every one of them);
 * the targets of issue 12 that any flow method passes (identity < 0.5 px, an 8-px shift within 1 px on
-  90 % of pixels, a static grid within 2 px): the shipped model does not reach them yet, so they are
-  ``xfail(strict=True)`` — they turn into failures the day a model reaches them, to be made plain tests.
+  90 % of pixels, a static grid within 2 px): the static grid is reached (a plain test); the other two
+  are not yet, so they are ``xfail(strict=True)`` — they turn into failures the day a model reaches
+  them, to be made plain tests.
 """
 from __future__ import annotations
 
@@ -26,11 +27,12 @@ import doduo
 ROOT = Path(__file__).parents[1]
 WEIGHTS = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
 # measured for the shipped file (docs/training.md, "Stage 3"), bound = measured value with margin
-# (the previous default, stage 2, measured 5.11 px, 5 %, 5.13 px and 17.7 px on the same checks)
-IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 2.09, 2.6  # mean |flow| (px) of an identical 256x320 pair
-SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.33, 0.25  # share within 1 px of an 8-px shift (worst of x, y)
-STATIC_DRIFT, STATIC_DRIFT_BOUND = 2.11, 2.6  # largest per-frame median drift (px at 384x288)
-EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 10.56, 12.0  # Motorcycle EPE (px) at 160x240
+# (stage 2 measured 5.11 px, 5 %, 5.13 px and 17.7 px on the same checks; the default before this one,
+# stage 3 run B, 2.09 px, 33 %, 2.11 px and 10.56 px: both fail every bound)
+IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 1.87, 2.0  # mean |flow| (px) of an identical 256x320 pair
+SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.36, 0.34  # share within 1 px of an 8-px shift (worst of x, y)
+STATIC_DRIFT = 1.73  # largest per-frame median drift (px at 384x288); the issue's target is 2 px
+EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.78, 10.3  # Motorcycle EPE (px) at 160x240
 NOT_YET = "issue 12 target not reached by the shipped model (measured: {})"
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 
@@ -114,14 +116,8 @@ needs_vtest = pytest.mark.skipif(not VTEST.is_file(), reason="opencv-doc's vtest
 
 
 @needs_vtest
-def test_grid_on_a_static_camera_regression(model):
-    assert max(static_drifts(model)) < STATIC_DRIFT_BOUND
-
-
-@needs_vtest
-@pytest.mark.xfail(strict=True, reason=NOT_YET.format(f"median drift up to {STATIC_DRIFT} px"))
 def test_grid_on_a_static_camera_stays_put(model):
-    assert max(static_drifts(model)) < 2.0
+    assert max(static_drifts(model)) < 2.0  # the issue's target (measured: STATIC_DRIFT)
 
 
 def test_motorcycle_accuracy_at_small_size(model):

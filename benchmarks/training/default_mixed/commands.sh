@@ -20,7 +20,7 @@ cp runs/default_mixed/metrics.csv $D/metrics_a.csv; cp runs/default_mixed_b/metr
 doduo eval benchmarks --model doduo --json $D/bench_shipped.json --markdown $D/bench_shipped.md
 doduo eval benchmarks --model zero dis farneback --json $D/bench_baselines.json --markdown $D/bench_baselines.md
 doduo eval benchmarks --model runs/default_mixed/model.safetensors --json $D/bench_a.json --markdown $D/bench_a.md
-python $D/plot_curve.py
+python benchmarks/training/plot_curve.py $D/validation.json --origin doduo -o $D/curve.png
 python scripts/make_pictures.py --threads 1
 doduo manipulate bench --task all --episodes 10 --models doduo --json $D/manipulation_doduo.json
 doduo articulation bench --methods doduo --n 30 --seed 0 --json $D/articulation_doduo.json --markdown $D/articulation_doduo.md

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from .common import device, nonnegative_int, positive_int
+
 
 def _run_estimate(args: argparse.Namespace) -> int:
     import doduo
@@ -85,10 +87,10 @@ def _common(p: argparse.ArgumentParser, joint_default: str) -> None:
 
     p.add_argument("--joint", default=joint_default,
                    help=f"joint type: auto, revolute, prismatic, static (bench: known = the true type, or auto); default {joint_default}")
-    p.add_argument("--stride", type=int, default=2, help="source pixels are taken every STRIDE pixels")
+    p.add_argument("--stride", type=positive_int, default=2, help="source pixels are taken every STRIDE pixels")
     p.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD, help="RANSAC inlier distance in metres")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cpu")
+    p.add_argument("--device", type=device, default="cpu")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -109,10 +111,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     b = asub.add_parser("bench", help="rendered benchmark (MuJoCo scenes) with ground truth; prints the paper-style table")
     b.add_argument("--methods", nargs="+", default=["oracle", "doduo", "dinov2-softargmax", "dis"],
                    help="registry names or 'oracle' (true flow); unloadable models are skipped")
-    b.add_argument("--n", type=int, default=30, help="number of pairs (cycling cabinet, laptop, drawer)")
-    b.add_argument("--size", type=int, default=256, help="image side in pixels")
+    b.add_argument("--n", type=positive_int, default=30, help="number of pairs (cycling cabinet, laptop, drawer)")
+    b.add_argument("--size", type=positive_int, default=256, help="image side in pixels")
     b.add_argument("--auto-mask", action="store_true", help="discover the moving part instead of the true mask")
-    b.add_argument("--threads", type=int, default=0, help="torch CPU threads (0 = torch default)")
+    b.add_argument("--threads", type=nonnegative_int, default=0, help="torch CPU threads (0 = torch default)")
     b.add_argument("--progress", action="store_true")
     b.add_argument("--json", help="write summaries and per-sample rows to this JSON file")
     b.add_argument("--markdown", help="write the tables to this file")
@@ -122,7 +124,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.set_defaults(func=_run_bench)
     r = asub.add_parser("render", help="write rendered benchmark pairs (PNG + 16-bit depth + mask + gt.json)")
     r.add_argument("output", help="output folder")
-    r.add_argument("--n", type=int, default=3)
-    r.add_argument("--size", type=int, default=256)
+    r.add_argument("--n", type=positive_int, default=3)
+    r.add_argument("--size", type=positive_int, default=256)
     r.add_argument("--seed", type=int, default=0)
     r.set_defaults(func=_run_render)
