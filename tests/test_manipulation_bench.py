@@ -1,100 +1,139 @@
-"""Tasks, the benchmark runner and the CLI on small settings (peg task; one short cloth check)."""
+"""Observations, the oracle's flow against the rendered images, the benchmark runner and the CLI on small settings."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
+import torch
 
-from doduo.cli import main
-from doduo.manipulation.bench import format_table, run_benchmark, run_episode
-from doduo.manipulation.bodies import cloth_sheet
-from doduo.manipulation.peg import PegTask
-from doduo.manipulation.policy import CorrespondencePolicy
-from doduo.manipulation.scene import Camera, true_flow
-from doduo.manipulation.tasks import DeformableTask
-from doduo.render import project
+pytest.importorskip("doduo.sim", reason="mujoco is not installed (pip install mujoco; scripts/setup.sh does)")
+from doduo.cli import main  # noqa: E402
+from doduo.conventions import warp  # noqa: E402
+from doduo.manipulation.bench import format_table, run_benchmark, run_episode  # noqa: E402
+from doduo.manipulation.oracle import pixel_points, surface_coordinates  # noqa: E402
+from doduo.manipulation.peg import PegTask  # noqa: E402
+from doduo.manipulation.policy import CorrespondencePolicy  # noqa: E402
+from doduo.manipulation.scene import Camera  # noqa: E402
+from doduo.manipulation.tasks import cloth_task, plush_task  # noqa: E402
+
 
 SMALL = Camera(size=(96, 96))
 
 
-def test_peg_rules():
-    task = PegTask(camera=SMALL)
-    g = task.geometry
-    c = np.array(g.centre)
-    assert task.rest_height(c + [g.clearance * 0.9, -g.clearance * 0.9]) == 0.0  # drops into the slot
-    assert task.rest_height(c + [g.clearance * 1.5, 0.0]) == g.block_height  # jams on the rim
-    assert task.rest_height(c + [0.2, 0.0]) == 0.0  # on the table
-    state = np.array([0.05, -0.05, 0.0])
-    moved, out = task.execute(state, state + [0.0, 0.0, 0.06], [*c, 0.06])  # grasp the top centre, place over the slot
-    assert out.grasped and task.evaluate(moved, np.array([*c, 0.0])).success
-    same, out = task.execute(state, [0.2, 0.2, 0.0], [0.0, 0.0, 0.0])  # too far from the peg: miss
-    assert not out.grasped and np.array_equal(same, state)
+@pytest.fixture(scope="module", autouse=True)
+def gl_backend() -> str:
+    from doduo.sim import BackendError, select_backend
+
+    try:
+        return select_backend()
+    except BackendError as exc:
+        pytest.skip(f"MuJoCo cannot render headless here: {exc}")
 
 
-def test_true_flow_of_the_peg_is_its_projected_motion():
-    task = PegTask(camera=SMALL)
-    start, goal = task.episode(0)
-    obs = task.render(start)
-    flow = true_flow(obs, task.meshes(start), task.meshes(goal), SMALL)
-    assert np.abs(flow[obs.mesh_id == 0]).max() < 1e-4  # the table does not move
-    ys, xs = np.nonzero(obs.mask)
-    k = len(xs) // 2
-    from doduo.render import backproject
-
-    p = backproject(np.array([xs[k], ys[k]], float), np.float64(obs.depth[ys[k], xs[k]]), SMALL.intrinsics)
-    moved = SMALL.to_camera(SMALL.to_world(p) + (goal - start))
-    np.testing.assert_allclose(flow[ys[k], xs[k]], project(moved, SMALL.intrinsics) - [xs[k], ys[k]], atol=0.05)
+@pytest.fixture(scope="module")
+def cloth():
+    return cloth_task(Camera(size=(128, 128)), n=12)
 
 
-def test_episodes_are_seeded_and_deterministic():
-    task = PegTask(camera=SMALL)
-    a, b = task.episode(3), task.episode(3)
+@pytest.fixture(scope="module")
+def peg():
+    return PegTask(camera=SMALL)
+
+
+def test_rendered_depth_lies_on_the_engine_geometry(cloth, peg):
+    """Object pixels back-projected with the rendered depth lie on the engine's surface mesh."""
+    s = cloth.rest_state(cloth.body.points)
+    obs = cloth.observe(s)
+    assert obs.mask.sum() > 500 and not obs.mask[0].any()  # the cloth is in the middle of the view
+    pts, _, _ = pixel_points(obs, obs.mask)
+    v, faces = cloth.surface(s)
+    _, _, dist = surface_coordinates(pts, v, faces)
+    assert np.median(dist) < cloth.body.radius + 0.001  # the rendered sheet is the flex's triangles, thickened by its radius
+    start, _ = peg.episode(0)
+    obs = peg.observe(start)
+    pts, _, _ = pixel_points(obs, obs.mask)
+    v, faces = peg.surface(start)
+    _, _, dist = surface_coordinates(pts, v, faces)
+    assert obs.mask.sum() > 50 and np.quantile(dist, 0.9) < 0.002
+
+
+def test_oracle_flow_warps_the_goal_onto_the_current_view(cloth):
+    """A translated cloth: sampling the goal image at ``p + flow(p)`` reproduces the current image."""
+    start = cloth.rest_state(cloth.body.points)
+    goal = cloth.rest_state(cloth.body.points + [0.03, 0.02, 0.0])
+    obs, goal_obs = cloth.observe(start), cloth.observe(goal)
+    flow = cloth.oracle_flow(obs, start, goal)  # [H, W, 2]
+    moved = np.linalg.norm(flow[obs.mask], axis=1)
+    assert np.median(moved) > 5.0  # a motion of several pixels
+    src = torch.from_numpy(goal_obs.rgb).permute(2, 0, 1)[None].float()
+    warped = warp(src, torch.from_numpy(flow).permute(2, 0, 1)[None])[0].permute(1, 2, 0).numpy()  # [H, W, 3]
+    inner = obs.mask & np.roll(obs.mask, 3, 0) & np.roll(obs.mask, -3, 0) & np.roll(obs.mask, 3, 1) & np.roll(obs.mask, -3, 1)
+    err = np.abs(warped - obs.rgb.astype(np.float32))[inner].mean()
+    base = np.abs(goal_obs.rgb.astype(np.float32) - obs.rgb.astype(np.float32))[inner].mean()
+    assert err < 0.35 * base and err < 12.0
+
+
+def test_episodes_are_seeded_and_deterministic(peg):
+    a, b = peg.episode(3), peg.episode(3)
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
-    assert not np.array_equal(task.episode(4)[0], a[0])
-    cloth = DeformableTask("cloth", cloth_sheet(n=8), "astronaut", threshold=0.01, camera=SMALL)
-    s1, g1 = cloth.episode(0)
-    s2, g2 = cloth.episode(0)
-    assert np.array_equal(s1, s2) and np.array_equal(g1, g2)
-    assert cloth.evaluate(g1, g1).success and not cloth.evaluate(s1, g1).success
+    assert not np.array_equal(peg.episode(4)[0], a[0])
+    assert peg.evaluate(a[1], a[1]).success and not peg.evaluate(a[0], a[1]).success
 
 
-def test_oracle_solves_and_zero_flow_stops_at_once():
+def test_oracle_solves_and_zero_flow_stops_at_once(peg):
     import doduo
 
-    task = PegTask(camera=Camera(size=(128, 128)))
-    r = run_episode(task, None, seed=0, max_iters=3, model_name="oracle")
-    assert r.success and r.iterations == 1 and r.final["position"] < task.geometry.clearance
-    z = run_episode(task, CorrespondencePolicy(doduo.load("zero")), seed=0, max_iters=3, model_name="zero")
+    r = run_episode(peg, None, seed=0, max_iters=3, model_name="oracle")
+    assert r.success and r.iterations == 1 and r.final["position"] < peg.geometry.clearance
+    z = run_episode(peg, CorrespondencePolicy(doduo.load("zero")), seed=0, max_iters=3, model_name="zero")
     assert not z.success and z.iterations == 0 and z.stopped  # no displacement: the stopping criterion fires
-    again = run_episode(task, None, seed=0, max_iters=3, model_name="oracle")
+    again = run_episode(peg, None, seed=0, max_iters=3, model_name="oracle")
     assert again.final == r.final and again.steps == r.steps
 
 
-def test_benchmark_report_and_table():
-    rep = run_benchmark(["oracle", "zero"], ["peg"], episodes=2, max_iters=2, size=96)
-    assert rep["results"]["oracle"]["peg"]["successes"] == 2 and rep["results"]["zero"]["peg"]["successes"] == 0
+def test_benchmark_runs_one_episode_per_task():
+    cam = Camera(size=(64, 64))
+    tasks = [cloth_task(cam), plush_task(cam), PegTask(camera=cam)]
+    for t in tasks[:2]:
+        t.perturbation = replace(t.perturbation, attempts=1)  # the first goal drawn (the suite's time budget)
+    rep = run_benchmark(["oracle", "zero"], tasks, episodes=1, max_iters=1, size=64)
+    assert rep["settings"]["engine"].startswith("MuJoCo ")
+    for t in ("cloth", "plush", "peg"):
+        o, z = rep["results"]["oracle"][t]["runs"][0], rep["results"]["zero"][t]["runs"][0]
+        assert o["iterations"] == 1 and z["iterations"] == 0 and not z["success"]
+        assert o["initial"] == z["initial"]  # the same seeded episode for both
+        err = "position" if t == "peg" else "chamfer"
+        assert o["final"][err] < o["initial"][err]  # one oracle action gets closer to the goal
+    assert rep["results"]["oracle"]["peg"]["successes"] == 1
     table = format_table(rep)
-    assert "| oracle | 2/2 |" in table and "| zero | 0/2 |" in table and "Peg Insertion" in table
+    assert "| zero | 0/1 | 0/1 | 0/1 |" in table and "Peg Insertion" in table
     json.dumps(rep)  # serialisable
 
 
-def test_cli_bench_writes_json_and_gif(tmp_path, capsys):
+def test_cli_bench_writes_json_gif_and_mp4(tmp_path, capsys):
     out = tmp_path / "m.json"
-    rc = main(["manipulate", "bench", "--task", "peg", "--episodes", "1", "--models", "oracle", "--size", "96",
-               "--max-iters", "2", "--json", str(out), "--gif-dir", str(tmp_path / "gifs"), "--quiet"])
+    rc = main(["manipulate", "bench", "--task", "peg", "--episodes", "1", "--models", "oracle", "--size", "64",
+               "--max-iters", "2", "--json", str(out), "--gif-dir", str(tmp_path / "roll"), "--quiet"])
     assert rc == 0
     rep = json.loads(out.read_text())
     assert rep["settings"]["tasks"] == ["peg"] and rep["results"]["oracle"]["peg"]["successes"] == 1
-    gifs = list((tmp_path / "gifs").glob("*.gif"))
-    assert len(gifs) == 1 and gifs[0].stat().st_size > 1000
-    assert "| oracle | 1/1 |" in capsys.readouterr().out
+    assert rep["settings"]["engine"].startswith("MuJoCo ")
+    gifs, mp4s = list((tmp_path / "roll").glob("*.gif")), list((tmp_path / "roll").glob("*.mp4"))
+    assert len(gifs) == 1 and gifs[0].stat().st_size > 1000 and len(mp4s) == 1 and mp4s[0].stat().st_size > 1000
+    import av
+
+    with av.open(str(mp4s[0])) as c:
+        assert c.streams.video[0].codec_context.name == "h264" and sum(1 for _ in c.decode(video=0)) > 10
+    captured = capsys.readouterr().out
+    assert "| oracle | 1/1 |" in captured and "MuJoCo" in captured
     assert main(["manipulate", "bench", "--task", "towel", "--models", "oracle"]) == 1
 
 
 @pytest.mark.slow
 def test_oracle_solves_the_deformable_tasks():
-    rep = run_benchmark(["oracle"], ["cloth", "plush"], episodes=2, max_iters=6, size=128)
+    rep = run_benchmark(["oracle"], ["cloth", "plush"], episodes=2, max_iters=5, size=128)
     for t in ("cloth", "plush"):
         runs = rep["results"]["oracle"][t]["runs"]
         assert all(r["final"]["chamfer"] < r["initial"]["chamfer"] for r in runs)

@@ -1,90 +1,127 @@
-"""Simulator invariants: settling, bounded energy, the grasped point goes where told, determinism."""
+"""The MuJoCo scenes: they compile, stepping is deterministic, grasps follow the gripper, the peg meets the walls."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from doduo.manipulation.bodies import cloth_sheet, place, plush
-from doduo.manipulation.grasp import GraspConfig, gripper_path, pick_and_place, settle
-from doduo.manipulation.physics import PBDConfig, kinetic_energy, potential_energy, step
+pytest.importorskip("doduo.sim", reason="mujoco is not installed (pip install mujoco; scripts/setup.sh does)")
+from doduo.manipulation.bodies import cloth_sheet, plush  # noqa: E402
+from doduo.manipulation.grasp import gripper_path, pick_and_place  # noqa: E402
+from doduo.manipulation.peg import PegTask  # noqa: E402
+from doduo.manipulation.scene import Camera  # noqa: E402
+from doduo.manipulation.tasks import cloth_task, plush_task  # noqa: E402
+from doduo.sim import mujoco  # noqa: E402
+
+SMALL = Camera(size=(64, 64))
 
 
-def _strain(body, x):
-    return np.linalg.norm(x[body.edges[:, 1]] - x[body.edges[:, 0]], axis=1) / body.rest_length
+@pytest.fixture(scope="module")
+def cloth():
+    return cloth_task(SMALL, n=10)
 
 
-def test_dropped_cloth_settles_flat_on_the_table():
-    body = cloth_sheet(n=10)
-    x = place(body, (0.0, 0.0), 0.2)
-    x[:, 2] += 0.05
-    v = np.zeros_like(x)
-    e0 = kinetic_energy(body, v) + potential_energy(body, x)
-    for _ in range(80):
-        x, v = step(body, x, v)
-        assert kinetic_energy(body, v) + potential_energy(body, x) <= e0 * 1.001  # projection never adds energy
-    assert np.allclose(x[:, 2], body.config.contact_radius, atol=1e-6)
-    assert kinetic_energy(body, v) < 1e-8
-    assert np.abs(_strain(body, x) - 1).max() < 0.01
-    np.testing.assert_allclose(x[:, :2], place(body, (0.0, 0.0), 0.2)[:, :2], atol=1e-3)  # fell straight down
+@pytest.fixture(scope="module")
+def peg():
+    return PegTask(camera=SMALL)
 
 
-def test_resting_body_stays_put():
-    body = plush(spacing=0.02)
-    x0 = place(body, (0.01, -0.02), 0.5)
-    x, v, n = settle(body, x0, np.zeros_like(x0), GraspConfig(settle_min=5))
-    assert n < 50
-    np.testing.assert_allclose(x, x0, atol=1e-4)
+def test_scene_builders_compile(cloth, peg):
+    m = cloth.world.model
+    assert m.nflex == 1 and m.nflexvert == 100 and m.flex_dim[0] == 2 and m.nv == 300  # 3 slide joints per vertex
+    assert m.nmocap == 1 and m.ncam == 1
+    p = plush_task(SMALL).world.model
+    body = plush()
+    assert p.flex_dim[0] == 3 and p.nflexvert == len(body.points) and p.flex_elemnum[0] == len(body.elements)
+    assert peg.world.model.nv == 6 and peg.world.model.ngeom == 1 + 1 + 4 + 1  # table, gripper tip, 4 walls, peg
 
 
-def test_no_explosion_under_violent_motion():
-    """Random large velocities: energy only decays, nothing leaves the scene, springs stay near rest."""
-    body = cloth_sheet(n=10, config=PBDConfig(self_collision=0.012))
-    x = place(body, (0.0, 0.0), 0.0)
-    rng = np.random.default_rng(0)
-    v = rng.normal(0, 2.0, x.shape)  # metres per second, per particle
-    e0 = kinetic_energy(body, v) + potential_energy(body, x)
-    for _ in range(150):
-        x, v = step(body, x, v)
-        assert np.isfinite(x).all()
-        assert kinetic_energy(body, v) + potential_energy(body, x) <= e0 * 1.001
-    assert kinetic_energy(body, v) < 1e-3 * e0
-    assert x[:, 2].min() >= body.config.contact_radius - 1e-9 and np.abs(x).max() < 1.0
-    structural = _strain(body, x)[body.stiffness == 1.0]
-    assert 0.8 < structural.min() and structural.max() < 1.1 and _strain(body, x).max() < 1.25
+def test_plush_mesh_is_a_closed_positive_volume():
+    body = plush()
+    p = body.points[body.elements]  # [E, 4, 3]
+    vol = np.einsum("ed,ed->e", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6
+    assert (vol > 0).all()
+    edges = np.sort(np.concatenate([body.faces[:, [0, 1]], body.faces[:, [1, 2]], body.faces[:, [2, 0]]]), 1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert (counts % 2 == 0).all()  # every surface edge borders an even number of triangles: a closed surface
+    f = body.points[body.faces]
+    outward = np.cross(f[:, 1] - f[:, 0], f[:, 2] - f[:, 0])
+    assert (outward[:, 2][f[:, :, 2].min(1) > body.points[:, 2].min() + 0.005] > 0).mean() > 0.9  # top faces point up
 
 
-@pytest.mark.parametrize("builder,tol", [(lambda: cloth_sheet(), 0.02), (lambda: plush(spacing=0.02), 0.01)])
-def test_grasped_point_goes_where_told(builder, tol):
-    """Exactly at the place point on release; after settling within ``tol`` (the cloth recovers some shear)."""
-    body = builder()
-    x = place(body, (0.0, 0.0), 0.0)
-    g = int(body.surface[np.argmax(x[body.surface, 0])])  # the right-most surface point
-    target = x[g] + np.array([0.06, 0.03, 0.0])
-    res = pick_and_place(body, x, x[g] + [0.002, 0.0, 0.0], target)
-    assert res.grasped == g
-    np.testing.assert_allclose(res.placed, target, atol=1e-9)  # held exactly at the place point on release
-    assert np.linalg.norm(res.x[g, :2] - target[:2]) < tol
-    assert res.x[:, 2].min() >= body.config.contact_radius - 1e-9
-    assert np.isfinite(res.x).all()
+def test_rest_state_lies_on_the_table(cloth):
+    s = cloth.rest_state(cloth.body.points)
+    v = cloth.vertices(s)
+    np.testing.assert_allclose(v[:, :2], cloth.body.points[:, :2], atol=1e-3)
+    assert np.abs(v[:, 2] - cloth.body.radius).max() < 1e-3
 
 
-def test_a_pick_far_from_the_body_misses():
-    body = cloth_sheet(n=8)
-    x = place(body, (0.0, 0.0), 0.0)
-    res = pick_and_place(body, x, [0.5, 0.5, 0.0], [0.0, 0.0, 0.0])
-    assert res.grasped == -1 and np.array_equal(res.x, x)
+def test_one_step_is_deterministic(cloth):
+    s = cloth.rest_state(cloth.body.points)
+    w = cloth.world
+    runs = []
+    for _ in range(2):
+        w.restore(s)
+        w.data.qvel[:] = np.random.default_rng(7).normal(0, 0.05, w.model.nv)  # the same seeded kick
+        w.step()
+        runs.append(w.state())
+    assert np.array_equal(runs[0], runs[1]) and not np.array_equal(runs[0], s)
+
+
+def test_grasped_corner_follows_the_gripper(cloth):
+    s = cloth.rest_state(cloth.body.points)
+    w = cloth.world
+    w.restore(s)
+    corner = 0  # at (-0.1, 0.1)
+    v = cloth.vertices(s)
+    grip = cloth.grip()
+    w.data.mocap_pos[w.gripper] = v[corner]
+    mujoco.mj_forward(w.model, w.data)
+    assert grip.attach(w, v[corner]) and grip.grasped == corner and corner in grip.pinch
+    for k in range(60):  # up 6 cm, then 6 cm to the right, at 0.2 m/s
+        w.data.mocap_pos[w.gripper] += [0.0, 0.0, 0.002] if k < 30 else [0.002, 0.0, 0.0]
+        w.step()
+    w.step(20)  # hold still
+    assert np.linalg.norm(grip.held_point(w) - w.data.mocap_pos[w.gripper]) < 0.01
+    assert grip.held_point(w)[2] > 0.05 and cloth.vertices(w.state())[-1, 2] < 0.01  # the far corner stays down
+
+
+def test_pick_and_place_moves_the_grasped_point(cloth):
+    s = cloth.rest_state(cloth.body.points)
+    corner = 0
+    v = cloth.vertices(s)
+    target = np.array([0.0, 0.0, 0.0])  # fold the corner onto the middle
+    new, out = cloth.execute(s, v[corner], target)
+    assert out.grasped
+    moved = cloth.vertices(new)
+    assert np.linalg.norm(moved[corner, :2] - target[:2]) < 0.02  # folded onto the middle
+    assert moved[corner, 2] > 2 * cloth.body.radius  # lying on the lower layer, not through it
+    miss, out = cloth.execute(s, [0.3, 0.3, 0.0], target)
+    assert not out.grasped and np.array_equal(miss, s)
     with pytest.raises(ValueError, match="finite"):
-        pick_and_place(body, x, [np.nan, 0, 0], [0, 0, 0])
+        cloth.execute(s, [np.nan, 0, 0], target)
 
 
-def test_fold_stays_folded_with_self_collision():
-    body = cloth_sheet(n=20, config=PBDConfig(self_collision=0.009))  # the benchmark cloth
-    x = place(body, (0.0, 0.0), 0.0)
-    corner = 0  # top-left corner at (-0.1, 0.1)
-    target = np.array([0.0, 0.0, 0.0])
-    res = pick_and_place(body, x, x[corner], target)
-    assert np.linalg.norm(res.x[corner, :2] - target[:2]) < 0.02  # folded onto the middle
-    assert res.x[corner, 2] > 2 * body.config.contact_radius  # lying on top of the lower layer
+def test_peg_collides_with_the_slot_walls(peg):
+    g = peg.geometry
+    start = peg.rest_state((0.1, 0.0))
+    pos, _ = peg.pose(start)
+    top = pos + [0.0, 0.0, 0.5 * g.peg_height]
+    centre = np.array([*g.centre, g.peg_height])  # the top face of a peg standing in the slot
+    goal = peg.rest_state(g.centre)
+    inserted, out = peg.execute(start, top, centre)
+    assert out.grasped and peg.evaluate(inserted, goal).success
+    assert peg.pose(inserted)[0][2] == pytest.approx(0.5 * g.peg_height, abs=1e-3)  # on the table inside the slot
+    off = centre + [g.clearance + 0.006, 0.0, 0.0]  # 1 cm off the centre: the peg meets the wall's top
+    jammed, out = peg.execute(start, top, off)
+    pos, _ = peg.pose(jammed)
+    assert out.grasped and not peg.evaluate(jammed, goal).success
+    corners, _ = peg.surface(jammed)
+    m = peg.world.model
+    assert pos[2] - 0.5 * g.peg_height > 0.0  # not down on the table: it rests on (or leans against) the rim
+    for i in range(4):  # no corner of the peg inside a wall (2 mm of contact softness allowed)
+        gid = m.geom(f"wall{i}").id
+        inside = (np.abs(corners - m.geom_pos[gid]) < m.geom_size[gid] - 0.002).all(1)
+        assert not inside.any()
 
 
 def test_gripper_path_goes_up_across_and_down():
@@ -94,9 +131,11 @@ def test_gripper_path_goes_up_across_and_down():
     assert np.linalg.norm(np.diff(path, axis=0), axis=1).max() <= 0.005 + 1e-9
 
 
-def test_simulation_is_deterministic():
-    body = cloth_sheet(n=10, config=PBDConfig(self_collision=0.012))
-    x = place(body, (0.0, 0.0), 0.1)
-    a = pick_and_place(body, x, x[5], x[5] + [0.02, -0.07, 0.0])
-    b = pick_and_place(body, x, x[5], x[5] + [0.02, -0.07, 0.0])
-    assert np.array_equal(a.x, b.x) and a.steps == b.steps
+def test_cloth_sheet_rejects_bad_sizes():
+    with pytest.raises(ValueError, match="n >= 2"):
+        cloth_sheet(n=1)
+
+
+def test_pick_and_place_requires_a_grip(peg):
+    with pytest.raises(ValueError, match="finite 3D point"):
+        pick_and_place(peg.world, peg.grip(), [0.0, 0.0], [0.0, 0.0, 0.0])

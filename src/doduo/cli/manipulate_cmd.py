@@ -12,7 +12,7 @@ def register(subparsers) -> None:
     """Add the ``manipulate`` command group."""
     p = subparsers.add_parser("manipulate", help="goal-conditioned manipulation driven by dense correspondence")
     sub = p.add_subparsers(dest="manipulate_command", metavar="SUBCOMMAND")
-    b = sub.add_parser("bench", help="simulated benchmark: cloth, plush and peg insertion; prints successes per task")
+    b = sub.add_parser("bench", help="MuJoCo benchmark: cloth, plush and peg insertion; prints successes per task")
     b.add_argument("--task", default="all", help="cloth, plush, peg, a comma list, or all (default)")
     b.add_argument("--episodes", type=int, default=10, help="episodes per task (default 10)")
     b.add_argument("--models", default=DEFAULT_MODELS,
@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     b.add_argument("--rule", default="largest", choices=("largest", "median", "random"), help="point-selection rule")
     b.add_argument("--quantile", type=float, default=0.9, help="displacement quantile for --rule largest (default 0.9)")
     b.add_argument("--json", dest="json_out", default=None, help="write the full report (settings, per-episode logs) here")
-    b.add_argument("--gif-dir", default=None, help="write one rollout GIF per episode into this folder")
+    b.add_argument("--gif-dir", default=None, help="write one rollout GIF and one H.264 MP4 per episode into this folder")
     b.add_argument("--device", default="cpu")
     b.add_argument("--quiet", action="store_true", help="no per-episode lines")
     b.set_defaults(func=_bench)
@@ -55,6 +55,7 @@ def _bench(args: argparse.Namespace) -> int:
     report = run_benchmark(_split(args.models), tasks, episodes=args.episodes, max_iters=args.max_iters, seed=args.seed,
                            size=args.size, config=config, gif_dir=Path(args.gif_dir) if args.gif_dir else None,
                            device=args.device, progress=progress)
+    print(f"engine: {report['settings']['engine']}")
     print(format_table(report))
     if args.json_out:
         Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)

@@ -2,9 +2,10 @@
 
 Library: :class:`CorrespondencePolicy` turns any correspondence model into a pick-and-place
 policy (:mod:`doduo.manipulation.policy`, point selection in :mod:`doduo.manipulation.selection`).
-Benchmark: a tabletop simulator (position-based dynamics for a cloth and a plush toy, a rigid peg
-and slot; :mod:`doduo.manipulation.tasks`, :mod:`doduo.manipulation.peg`) rendered by
-:mod:`doduo.render`, run by :func:`doduo.manipulation.bench.run_benchmark`. See docs/manipulation.md.
+Benchmark: tabletop scenes in MuJoCo (a flex cloth, a volumetric flex plush toy, a rigid peg and
+slot with contact; :mod:`doduo.manipulation.tasks`, :mod:`doduo.manipulation.peg`), a mocap gripper
+(:mod:`doduo.manipulation.grasp`), rendered by :class:`doduo.sim.Renderer`, run by
+:func:`doduo.manipulation.bench.run_benchmark`. See docs/manipulation.md.
 
 >>> import doduo
 >>> from doduo.manipulation import CorrespondencePolicy

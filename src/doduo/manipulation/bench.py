@@ -11,11 +11,15 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional, Sequence, Union
 
+import numpy as np
+
+from ..render.camera import transform
+from ..sim import engine_version, mujoco
 from .peg import PegTask
 from .policy import CorrespondencePolicy, PolicyConfig
-from .scene import Camera, true_flow
+from .scene import Camera
 from .tasks import Task, cloth_task, plush_task
 
 TASKS: dict[str, Callable[[Camera], Task]] = {"cloth": cloth_task, "plush": plush_task, "peg": lambda cam: PegTask(camera=cam)}
@@ -62,7 +66,7 @@ def run_episode(task: Task, policy: Optional[CorrespondencePolicy], seed: int, m
         seed: episode seed (the same seed gives the same start and goal for every model).
         max_iters: action budget.
         model_name: label stored in the result.
-        gif_path: where to write the rollout GIF (None = no rendering of rollouts).
+        gif_path: where to write the rollout GIF (an MP4 of it is written beside it); None = no rollout.
         oracle_config: policy settings for the oracle.
         episode: a precomputed ``task.episode(seed)`` (start, goal), to share it between models.
     """
@@ -70,35 +74,36 @@ def run_episode(task: Task, policy: Optional[CorrespondencePolicy], seed: int, m
 
     t0 = time.perf_counter()
     start, goal = episode if episode is not None else task.episode(seed)
-    cam = task.camera
-    goal_obs = task.render(goal)
+    goal_obs = task.observe(goal)
     oracle = CorrespondencePolicy(model=None, config=oracle_config) if policy is None else None  # type: ignore[arg-type]
     rec = RolloutRecorder(goal_obs.rgb) if gif_path else None
+    record_every = max(1, int(round(0.08 / task.world.dt))) if rec else 0  # a rollout frame every 80 ms
     state, initial = start, task.evaluate(start, goal)
     log, stopped, used = [], False, 0
     for _ in range(max_iters):
-        obs = task.render(state)
+        obs = task.observe(state)
         if policy is None:
-            flow = true_flow(obs, task.meshes(state), task.meshes(goal), cam)
-            action = oracle.act_from_flow(flow, None, obs.depth, cam.intrinsics, obs.mask, goal_obs.depth, goal_obs.mask)
+            flow = task.oracle_flow(obs, state, goal)
+            action = oracle.act_from_flow(flow, None, obs.depth, obs.intrinsics, obs.mask, goal_obs.depth, goal_obs.mask)
         else:
-            action = policy.act(obs.rgb, obs.depth, goal_obs.rgb, cam.intrinsics, obs.mask, goal_obs.depth, goal_obs.mask)
+            action = policy.act(obs.rgb, obs.depth, goal_obs.rgb, obs.intrinsics, obs.mask, goal_obs.depth, goal_obs.mask)
         if rec:
             rec.add_decision(obs.rgb, action)
         if action.done or not action.valid:
             stopped = True
             log.append(_step_log(action, None, task.evaluate(state, goal)))
             break
-        state, outcome = task.execute(state, cam.to_world(action.pick_xyz), cam.to_world(action.place_xyz),
-                                      record_every=25 if rec else 0)
+        pick, place = (transform(np.asarray(p), obs.cam_to_world) for p in (action.pick_xyz, action.place_xyz))
+        state, outcome = task.execute(state, pick, place, record_every=record_every)
         used += 1
         if rec:
-            rec.add_motion([task.render(f).rgb for f in outcome.frames])
+            rec.add_motion([task.observe(f).rgb for f in outcome.frames])
         log.append(_step_log(action, outcome, task.evaluate(state, goal)))
     final = task.evaluate(state, goal)
     if rec:
-        rec.add_final(task.render(state).rgb, final.success)
+        rec.add_final(task.observe(state).rgb, final.success)
         rec.save(gif_path)
+        rec.save_mp4(Path(gif_path).with_suffix(".mp4"))
     return EpisodeResult(task=task.name, model=model_name, seed=int(seed), success=bool(final.success), iterations=used,
                          stopped=stopped, initial=initial.errors, final=final.errors,
                          seconds=round(time.perf_counter() - t0, 2), steps=log)
@@ -113,17 +118,33 @@ def load_model(name: str, device: str = "cpu"):
     return doduo.load(name, device=device)
 
 
-def run_benchmark(models: Sequence[str], tasks: Sequence[str], episodes: int = 10, max_iters: int = 5, seed: int = 0,
-                  size: int = 256, config: PolicyConfig = PolicyConfig(), gif_dir: Optional[Path] = None,
+def weights_digest(name: str) -> Optional[str]:
+    """sha256 of the weights file behind ``name`` (the bundled default for ``doduo``, or a checkpoint path), else None."""
+    import hashlib
+
+    from ..pretrained import bundled_weights
+
+    path = bundled_weights() if name == "doduo" else Path(name)
+    if not path.is_file():
+        return None
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], episodes: int = 10, max_iters: int = 5,
+                  seed: int = 0, size: int = 256, config: PolicyConfig = PolicyConfig(), gif_dir: Optional[Path] = None,
                   device: str = "cpu", progress: Optional[Callable[[EpisodeResult], None]] = None) -> dict:
     """Every model on every task for ``episodes`` seeded episodes (seeds ``seed .. seed+episodes-1``).
+
+    ``tasks`` are names (built with a ``size`` x ``size`` camera) or :class:`Task` objects (used as they are).
 
     Returns:
         A JSON-serialisable dict: ``settings``, ``results[model][task]`` with ``successes``,
         ``episodes`` and the per-episode records.
     """
+    if size < 16:
+        raise ValueError(f"size must be at least 16 pixels, got {size}")
     camera = Camera(size=(int(size), int(size)))
-    built = {t: make_task(t, camera) for t in tasks}
+    built = {t.name: t for t in (make_task(t, camera) if isinstance(t, str) else t for t in tasks)}
     cache: dict = {}  # (task, seed) -> (start, goal), shared by all models
     results: dict = {}
     for m in models:
@@ -142,14 +163,24 @@ def run_benchmark(models: Sequence[str], tasks: Sequence[str], episodes: int = 1
                 if progress:
                     progress(r)
             results[m][t] = {"successes": int(sum(r["success"] for r in rows)), "episodes": len(rows), "runs": rows}
-    settings = {"models": list(models), "tasks": list(tasks), "episodes": episodes, "max_iters": max_iters, "seed": seed,
-                "size": size, "policy": asdict(config), "thresholds": {t: _threshold(task) for t, task in built.items()}}
+    settings = {"engine": engine_version(), "models": list(models), "tasks": list(built), "episodes": episodes,
+                "max_iters": max_iters, "seed": seed, "size": size, "policy": asdict(config),
+                "thresholds": {t: _threshold(task) for t, task in built.items()},
+                "physics": {t: _physics(task) for t, task in built.items()},
+                "weights_sha256": {m: weights_digest(m) for m in models}}
     return {"settings": settings, "results": results}
+
+
+def _physics(task: Task) -> dict:
+    opt = task.world.model.opt
+    return {"timestep": float(opt.timestep), "integrator": str(mujoco.mjtIntegrator(opt.integrator).name),
+            "solver": str(mujoco.mjtSolver(opt.solver).name), "iterations": int(opt.iterations),
+            "gripper": asdict(task.grasp)}
 
 
 def _threshold(task: Task) -> dict:
     if isinstance(task, PegTask):
-        return {"position_tolerance_m": task.geometry.clearance}
+        return {"clearance_m": task.geometry.clearance, "inserted_below_m": 0.5 * task.geometry.block_height}
     return {"chamfer_m": getattr(task, "threshold", None)}
 
 

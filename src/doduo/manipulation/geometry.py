@@ -9,7 +9,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..render import backproject
+from ..render.camera import backproject
 
 
 def depth_at(depth: np.ndarray, px: Sequence[float], window: int = 1, mask: Optional[np.ndarray] = None) -> float:

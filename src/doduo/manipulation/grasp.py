@@ -1,63 +1,172 @@
-"""Pick-and-place on a mass-spring body: grasp the nearest surface point, carry it, release, settle."""
+"""The gripper: grasp at a point, lift, carry, lower, release, let the scene settle.
+
+The gripper is a mocap body that collides with nothing; it holds what it grasps through equality
+constraints declared inactive in the scene and switched on at the grasp:
+
+* :class:`VertexGrip` (deformables): a ``connect`` constraint from the gripper to each flex vertex of
+  a pinch -- the surface vertex nearest to the pick point and the vertices within ``pinch_radius``
+  of it horizontally and ``pinch_depth`` below it (through the cloth's layers or the plush's body);
+* :class:`BodyGrip` (rigid objects): a ``weld`` of the gripper to the body, keeping their relative
+  pose at the grasp.
+
+The constraints are soft (MuJoCo's solver reference), so a held point lags behind a moving gripper
+under load; the gripper corrects for this with integral feedback on the held point's horizontal
+position, as a position-controlled arm would (not vertically, where it would press into the table).
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Protocol
 
 import numpy as np
 
-from .physics import SpringBody, step
+from ..sim import mujoco
+from .bodies import FlexBody
+from .scene import as_point
+from .world import World
 
 
 @dataclass(frozen=True)
 class GraspConfig:
-    """How the simulated gripper moves.
+    """How the gripper moves.
 
     Attributes:
-        grip_radius: particles within this horizontal distance of the grasped one (at grasp time) and
-            at most ``grip_depth`` below it move rigidly with it (a pinch through thin layers).
-        grip_depth: how deep the pinch reaches below the grasped particle.
-        max_reach: if no surface particle lies this close to the pick point, the grasp misses.
+        max_reach: if nothing graspable lies this close to the pick point, the grasp misses.
+        pinch_radius: flex vertices within this horizontal distance of the grasped one are held too.
+        pinch_depth: how far below the grasped vertex the pinch reaches.
         lift: the gripper rises this far above the higher of pick and place before moving across.
         speed: gripper speed in m/s.
-        hold_steps: steps the gripper holds still at the place point before releasing.
-        settle_min, settle_max: bounds on the number of steps after release.
-        settle_speed: the body has settled when no particle moves faster than this (m/s).
-        fold_exclude: for bodies with self-collision, the gripper does not push the held particles
-            into parts of the body farther than this from them in the rest shape (it lays a fold on
-            top instead, releasing it ``drop_height`` above the pile).
+        hold: seconds the gripper stays at the place point before releasing.
+        gain: integral gain (1/s) of the feedback on the held point's horizontal position.
+        max_correction: bound on the feedback offset (metres).
+        settle_min, settle_max: bounds on the time (s) simulated after release.
+        settle_speed: the scene has settled when no degree of freedom moves faster than this.
+        min_height: held points are never lowered below this height (the table contact).
     """
 
-    grip_radius: float = 0.016
-    grip_depth: float = 0.05
     max_reach: float = 0.03
+    pinch_radius: float = 0.016
+    pinch_depth: float = 0.05
     lift: float = 0.04
-    speed: float = 0.5
-    hold_steps: int = 5
-    settle_min: int = 20
-    settle_max: int = 200
+    speed: float = 0.3
+    hold: float = 0.3
+    gain: float = 10.0
+    max_correction: float = 0.02
+    settle_min: float = 0.2
+    settle_max: float = 2.0
     settle_speed: float = 0.01
-    fold_exclude: float = 0.03
-    drop_height: float = 0.0
+    min_height: float = 0.0
 
 
-@dataclass
-class PickPlaceResult:
-    """Outcome of one pick-and-place.
+class Grip(Protocol):
+    """A way of holding the object."""
 
-    Attributes:
-        x: ``[N, 3]`` positions after settling.
-        grasped: index of the grasped particle, or -1 when the grasp missed.
-        steps: simulated steps.
-        frames: ``[T, N, 3]`` positions recorded along the way (for rollouts), possibly empty.
-        placed: ``[3]`` position of the grasped particle at release (NaN when missed).
+    def attach(self, world: World, pick: np.ndarray) -> bool:
+        """Grasp at ``pick`` [3]; False when nothing is within reach."""
+
+    def held_point(self, world: World) -> np.ndarray:
+        """``[3]`` world position of the grasped point."""
+
+    def release(self, world: World) -> None:
+        """Let go."""
+
+
+def connect_constraints(body: FlexBody, gripper: str = "gripper") -> str:
+    """MJCF ``connect`` constraints (inactive) from the gripper to every surface vertex of ``body``."""
+    return "\n".join(f'<connect name="grip_{body.name}_{i}" body1="{gripper}" body2="{body.name}_{i}" anchor="0 0 0" '
+                     f'active="false" solref="0.02 1" solimp="0.999 0.9999 0.001"/>' for i in body.surface)
+
+
+class VertexGrip:
+    """Pinch grasp of a flex: ``connect`` constraints to the vertices of a pinch.
+
+    Args:
+        world: the scene (with :func:`connect_constraints` of ``body``).
+        body: the flex body.
+        config: pinch size and reach.
     """
 
-    x: np.ndarray
-    grasped: int
-    steps: int
-    frames: list = field(default_factory=list)
-    placed: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    def __init__(self, world: World, body: FlexBody, config: GraspConfig = GraspConfig()):
+        self.body, self.config = body, config
+        self.flex = mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_FLEX, body.name)
+        self.vertadr = int(world.model.flex_vertadr[self.flex])
+        self.surface = body.surface
+        self.eq = {int(i): mujoco.mj_name2id(world.model, mujoco.mjtObj.mjOBJ_EQUALITY, f"grip_{body.name}_{i}")
+                   for i in self.surface}
+        self.grasped = -1
+        self.pinch = np.zeros(0, np.int64)
+
+    def vertices(self, world: World) -> np.ndarray:
+        """``[N, 3]`` current world positions of the flex vertices."""
+        return world.data.flexvert_xpos[self.vertadr:self.vertadr + len(self.body.points)].copy()
+
+    def attach(self, world: World, pick: np.ndarray) -> bool:
+        x = self.vertices(world)
+        d = np.linalg.norm(x[self.surface] - pick, axis=1)
+        k = int(np.argmin(d))
+        if d[k] > self.config.max_reach:
+            return False
+        g = int(self.surface[k])
+        horiz = np.linalg.norm(x[self.surface, :2] - x[g, :2], axis=1)
+        below = (x[self.surface, 2] <= x[g, 2] + 1e-6) & (x[self.surface, 2] >= x[g, 2] - self.config.pinch_depth)
+        self.pinch = self.surface[(horiz <= self.config.pinch_radius) & below]
+        self.grasped = g
+        grip = world.data.mocap_pos[world.gripper]
+        for i in self.pinch:
+            e = self.eq[int(i)]
+            world.model.eq_data[e, 0:3] = x[i] - grip  # anchor in the gripper's frame (identity orientation)
+            world.model.eq_data[e, 3:6] = 0.0  # the vertex body's origin is the vertex
+            world.data.eq_active[e] = 1
+        return True
+
+    def held_point(self, world: World) -> np.ndarray:
+        return world.data.flexvert_xpos[self.vertadr + self.grasped].copy()
+
+    def release(self, world: World) -> None:
+        for i in self.pinch:
+            world.data.eq_active[self.eq[int(i)]] = 0
+        self.pinch = np.zeros(0, np.int64)
+
+
+class BodyGrip:
+    """Rigid grasp: a ``weld`` from the gripper to a body, within ``max_reach`` of its surface.
+
+    Args:
+        world: the scene (with an inactive weld ``eq_name`` from the gripper to ``body_name``).
+        body_name: the rigid body.
+        eq_name: the weld constraint.
+        distance: ``(world, point) -> metres`` from a point to the body's surface (0 inside).
+        config: reach.
+    """
+
+    def __init__(self, world: World, body_name: str, eq_name: str, distance, config: GraspConfig = GraspConfig()):
+        self.body = world.model.body(body_name).id
+        self.eq = world.model.equality(eq_name).id
+        self.distance, self.config = distance, config
+        self.local = np.zeros(3)
+
+    def attach(self, world: World, pick: np.ndarray) -> bool:
+        if self.distance(world, pick) > self.config.max_reach:
+            return False
+        d, m = world.data, world.model
+        grip = d.mocap_pos[world.gripper].copy()
+        pos, rot = d.xpos[self.body].copy(), d.xmat[self.body].reshape(3, 3).copy()
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, rot.ravel())
+        self.local = rot.T @ (pick - pos)  # the grasped point in the body's frame
+        m.eq_data[self.eq, 0:3] = 0.0  # anchor: the body's origin
+        m.eq_data[self.eq, 3:6] = pos - grip  # the body's origin in the gripper's frame (identity orientation)
+        m.eq_data[self.eq, 6:10] = quat  # the body's orientation relative to the gripper
+        m.eq_data[self.eq, 10] = 1.0  # torque scale
+        d.eq_active[self.eq] = 1
+        return True
+
+    def held_point(self, world: World) -> np.ndarray:
+        d = world.data
+        return d.xpos[self.body] + d.xmat[self.body].reshape(3, 3) @ self.local
+
+    def release(self, world: World) -> None:
+        world.data.eq_active[self.eq] = 0
 
 
 def gripper_path(start: np.ndarray, end: np.ndarray, lift: float, step_len: float) -> np.ndarray:
@@ -69,97 +178,70 @@ def gripper_path(start: np.ndarray, end: np.ndarray, lift: float, step_len: floa
     n = max(1, int(np.ceil(total / step_len)))
     s = np.linspace(0.0, total, n + 1)[1:]
     cum = np.concatenate([[0.0], np.cumsum(seg)])
-    out = np.empty((n, 3))
-    for k in range(3):
-        out[:, k] = np.interp(s, cum, way[:, k])
-    return out
+    return np.stack([np.interp(s, cum, way[:, k]) for k in range(3)], 1)
 
 
-def _non_neighbours(body: SpringBody, held: np.ndarray, exclude: float) -> np.ndarray:
-    """Particles the held ones may be laid onto: farther than ``exclude`` from them in the rest shape."""
-    if body.config.self_collision <= 0:
-        return np.zeros(0, np.int64)
-    d = np.linalg.norm(body.rest[:, None] - body.rest[held][None], axis=2).min(1)  # [N]
-    return np.nonzero(d > exclude)[0]
+@dataclass
+class PickPlaceResult:
+    """Outcome of one pick-and-place.
+
+    Attributes:
+        grasped: whether the gripper held something.
+        steps: simulated steps.
+        frames: states recorded along the way (for rollouts), possibly empty.
+        placed: ``[3]`` held point at release (NaN when the grasp missed).
+        error: distance between the held point and the place target at release (NaN when missed).
+    """
+
+    grasped: bool
+    steps: int = 0
+    frames: list = field(default_factory=list)
+    placed: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    error: float = float("nan")
 
 
-def _place_height(body: SpringBody, x: np.ndarray, others: np.ndarray, place: np.ndarray, offset: np.ndarray) -> float:
-    """Lowest gripper height at ``place`` [3] that keeps the held particles ``self_collision`` above
-    the resting body ``x`` [N, 3] (only particles ``others`` count); the body is taken before the action
-    so hanging cloth never counts as support."""
-    if len(others) == 0:
-        return float(place[2])
-    r = body.config.self_collision
-    held_pos = place + offset  # [K, 3]
-    d = np.linalg.norm(x[others, None, :2] - held_pos[None, :, :2], axis=2)  # [M, K]
-    below = d < r
-    if not below.any():
-        return float(place[2])
-    need = (np.where(below, x[others, 2][:, None], -np.inf).max(0) + r - offset[:, 2]).max()
-    return float(max(place[2], need))
-
-
-def settle(body: SpringBody, x: np.ndarray, v: np.ndarray, cfg: GraspConfig = GraspConfig(),
-           frames: Optional[list] = None, record_every: int = 0) -> tuple[np.ndarray, np.ndarray, int]:
-    """Step until no particle moves faster than ``cfg.settle_speed`` (within the step bounds) -> (x, v, steps)."""
-    steps = 0
-    while steps < cfg.settle_max:
-        x_old = x
-        x, v = step(body, x, v)
-        steps += 1
-        if record_every and frames is not None and steps % record_every == 0:
-            frames.append(x.copy())
-        speed = np.linalg.norm(x - x_old, axis=1).max() / body.config.dt  # over the whole step
-        if steps >= cfg.settle_min and speed < cfg.settle_speed:
-            break
-    return x, v, steps
-
-
-def pick_and_place(body: SpringBody, x: np.ndarray, pick_xyz, place_xyz, cfg: GraspConfig = GraspConfig(),
+def pick_and_place(world: World, grip: Grip, pick_xyz, place_xyz, config: GraspConfig = GraspConfig(),
                    record_every: int = 0) -> PickPlaceResult:
-    """Grasp the surface particle nearest ``pick_xyz``, carry it to ``place_xyz``, release and settle.
+    """Grasp at ``pick_xyz``, carry the grasped point to ``place_xyz`` (world frame), release and settle.
+
+    The world's current state is the start; on return it holds the settled end state. On a miss
+    nothing is simulated.
 
     Args:
-        body: the body.
-        x: ``[N, 3]`` resting positions (world frame, metres).
+        world: the scene.
+        grip: how the object is held.
         pick_xyz: ``[3]`` where the gripper closes.
-        place_xyz: ``[3]`` where the grasped particle is released (raised to the table's contact
-            height if below it).
-        cfg: gripper settings.
-        record_every: record positions every this many steps (0 = no frames).
-
-    Returns:
-        A :class:`PickPlaceResult`; on a miss (no surface particle within ``cfg.max_reach``) the body
-        is left as it was.
+        place_xyz: ``[3]`` where the grasped point is released (raised to ``config.min_height``).
+        config: gripper settings.
+        record_every: record the state every this many steps (0 = no frames).
     """
-    pick, place = np.asarray(pick_xyz, np.float64).reshape(3), np.asarray(place_xyz, np.float64).reshape(3)
-    if not (np.isfinite(pick).all() and np.isfinite(place).all()):
-        raise ValueError("pick_xyz and place_xyz must be finite 3D points")
-    surface = body.surface
-    dist = np.linalg.norm(x[surface] - pick, axis=1)
-    k = int(np.argmin(dist))
-    if dist[k] > cfg.max_reach:
-        return PickPlaceResult(x=x.copy(), grasped=-1, steps=0)
-    g = int(surface[k])
-    rel = x - x[g]  # [N, 3]
-    near = (np.linalg.norm(rel[:, :2], axis=1) <= cfg.grip_radius) & (rel[:, 2] <= 1e-9) & (rel[:, 2] >= -cfg.grip_depth)
-    held = np.unique(np.concatenate([[g], np.nonzero(near)[0]]))
-    offset = x[held] - x[g]  # [K, 3] rigid grip
-    place = place.copy()
-    place[2] = max(place[2], body.config.contact_radius - offset[:, 2].min())
-    others = _non_neighbours(body, held, cfg.fold_exclude)
-    support = _place_height(body, x, others, place, offset)
-    if support > place[2]:  # laying a fold: release a little above the pile instead of pressing into it
-        place[2] = support + cfg.drop_height
-    path = gripper_path(x[g], place, cfg.lift, cfg.speed * body.config.dt)
-    path = np.concatenate([path, np.repeat(path[-1:], cfg.hold_steps, 0)])
-    v = np.zeros_like(x)
+    pick, place = as_point(pick_xyz), as_point(place_xyz)
+    place = np.array([place[0], place[1], max(place[2], config.min_height)])
+    d = world.data
+    d.mocap_pos[world.gripper] = pick
+    mujoco.mj_forward(world.model, d)
+    if not grip.attach(world, pick):
+        world.park_gripper()
+        return PickPlaceResult(grasped=False)
+    start = grip.held_point(world)
     frames: list = []
-    for t, target in enumerate(path, 1):
-        x, v = step(body, x, v, pinned=held, pinned_pos=target + offset)
-        if record_every and t % record_every == 0:
-            frames.append(x.copy())
-    placed = x[g].copy()
-    v[held] = 0.0
-    x, v, n_settle = settle(body, x, v, cfg, frames, record_every)
-    return PickPlaceResult(x=x, grasped=g, steps=len(path) + n_settle, frames=frames, placed=placed)
+    path = gripper_path(start, place, config.lift, config.speed * world.dt)  # [T, 3] targets of the held point
+    hold = np.repeat(place[None], max(1, int(round(config.hold / world.dt))), 0)
+    offset = pick - start  # gripper minus held point at the grasp
+    correction = np.zeros(3)
+    steps = 0
+    for target in np.concatenate([path, hold]):
+        d.mocap_pos[world.gripper] = target + offset + correction
+        world.step()
+        steps += 1
+        correction[:2] += config.gain * world.dt * (target - grip.held_point(world))[:2]
+        correction = np.clip(correction, -config.max_correction, config.max_correction)
+        if record_every and steps % record_every == 0:
+            frames.append(world.state())
+    placed = grip.held_point(world)
+    grip.release(world)
+    world.park_gripper()
+    steps += world.settle(config.settle_min, config.settle_max, config.settle_speed, frames,
+                          record_every)
+    return PickPlaceResult(grasped=True, steps=steps, frames=frames, placed=placed,
+                           error=float(np.linalg.norm(placed - place)))

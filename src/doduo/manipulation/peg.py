@@ -1,11 +1,11 @@
-"""Rigid peg-into-slot: carry a square peg into a fixture's through-slot (precise placement).
+"""Rigid peg-into-slot on MuJoCo: carry a square peg into a fixture's through-slot and insert it.
 
-The peg is a 4 x 4 x 6 cm box; the fixture is a 14 x 14 x 4 cm block with a 4.8 cm square
-through-slot, i.e. 4 mm of clearance on each side. The gripper keeps the peg upright and its yaw
-fixed (a top-down grasp), so the state is the peg's position. A pick-and-place that grasps the peg
-moves it by the horizontal offset ``place - pick``; it then comes to rest on the table (or the slot
-floor, which is the table) when its footprint fits in the opening, and on the fixture's rim when the
-footprint overlaps the block without fitting (a failed insertion that later actions can fix).
+The peg is a 4 x 4 x 6 cm box on a free joint; the fixture is a 14 x 14 x 4 cm block (four fixed
+wall boxes) around a 4.8 cm square through-slot, i.e. 4 mm of clearance on each side. The gripper
+welds itself to the peg at the pick point (keeping the peg's orientation) and lowers it at the
+place point; contact with the walls decides whether it goes in: a peg lowered more than the
+clearance off the slot lands on the rim, and whatever happens on release (it stays, tips or slides
+in) is the engine's doing.
 """
 from __future__ import annotations
 
@@ -13,21 +13,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..render import Mesh, box
-from .scene import Camera, photo, table_mesh
-from .tasks import Evaluation, Outcome, Task
+from ..sim import mujoco
+from .grasp import BodyGrip, GraspConfig
+from .scene import Camera, Physics, SceneParts, photo
+from .tasks import Evaluation, Task
+from .world import World
 
-
-def _translate(mesh: Mesh, xyz) -> Mesh:
-    return mesh.with_vertices(mesh.vertices + np.asarray(xyz, np.float64))
+# triangles of a unit box over its corners (x, y, z) in {-1, 1}^3, index = 4 * (x > 0) + 2 * (y > 0) + (z > 0)
+_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], np.float64)  # [8, 3]
+_BOX_FACES = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                       [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
 
 
 @dataclass(frozen=True)
 class PegGeometry:
-    """Sizes in metres: peg side/height, fixture outer side/height, slot side, fixture centre."""
+    """Sizes in metres: peg side/height and mass, fixture outer side/height, slot side, fixture centre."""
 
     peg_side: float = 0.04
     peg_height: float = 0.06
+    peg_mass: float = 0.05
     block_side: float = 0.14
     block_height: float = 0.04
     slot_side: float = 0.048
@@ -39,82 +43,92 @@ class PegGeometry:
         return 0.5 * (self.slot_side - self.peg_side)
 
 
-class PegTask(Task):
-    """Peg insertion; state = peg bottom-centre position ``[3]`` (world frame).
+def peg_parts(g: PegGeometry, physics: Physics) -> SceneParts:
+    """MJCF of the fixture walls, the peg (free joint) and the gripper's inactive weld to it."""
+    wall = 0.5 * (g.block_side - g.slot_side)
+    off = 0.5 * (g.slot_side + wall)
+    cx, cy, hz = g.centre[0], g.centre[1], 0.5 * g.block_height
+    walls = [(cx + s * off, cy, 0.5 * wall, 0.5 * g.block_side) for s in (-1, 1)]
+    walls += [(cx, cy + s * off, 0.5 * g.slot_side, 0.5 * wall) for s in (-1, 1)]
+    body = "\n".join(f'<geom name="wall{i}" type="box" pos="{x} {y} {hz}" size="{sx} {sy} {hz}" material="brick" '
+                     f'friction="0.5 0.005 0.0001" solref="0.004 1" solimp="0.99 0.999 0.0005"/>' for i, (x, y, sx, sy) in enumerate(walls))
+    h = 0.5 * g.peg_height
+    body += f"""
+    <body name="peg" pos="0 0 {h}">
+      <freejoint name="peg"/>
+      <geom name="peg" type="box" size="{0.5 * g.peg_side} {0.5 * g.peg_side} {h}" mass="{g.peg_mass}" material="coffee"
+            friction="0.5 0.005 0.0001" solref="0.004 1" solimp="0.99 0.999 0.0005"/>
+    </body>"""
+    equality = '<weld name="grip_peg" body1="gripper" body2="peg" active="false" solref="0.02 1" solimp="0.9 0.95 0.001"/>'
+    return SceneParts(body=body, equality=equality, materials={"brick": photo("brick"), "coffee": photo("coffee")},
+                      physics=physics)
 
-    Success: the peg is inserted, i.e. its position is within the clearance (4 mm) of the slot centre
-    along x and y.
+
+class PegTask(Task):
+    """Peg insertion; success: the peg is inside the slot (horizontally within the opening, its
+    bottom below half the fixture's height), i.e. it went in past the walls.
 
     Args:
         geometry: sizes of the peg and fixture.
-        max_reach: a pick farther than this from the peg's surface misses.
         distance: range of start distances from the slot (metres).
+        grasp: gripper settings (``max_reach`` from the peg's surface; ``lift`` clears the fixture).
+        physics: engine settings.
         camera: the camera.
     """
 
     name = "peg"
 
-    def __init__(self, geometry: PegGeometry = PegGeometry(), max_reach: float = 0.02, distance: tuple[float, float] = (0.12, 0.17),
-                 camera: Camera = Camera()):
-        super().__init__(camera)
-        self.geometry, self.max_reach, self.distance = geometry, max_reach, distance
-        g = geometry
-        wall = 0.5 * (g.block_side - g.slot_side)
-        brick = photo("brick")
-        cx, cy = g.centre
-        off = 0.5 * (g.slot_side + wall)
-        self._static = [table_mesh()] + [
-            _translate(box((wall, g.block_side, g.block_height), brick), (cx + s * off, cy, g.block_height / 2)) for s in (-1, 1)
-        ] + [_translate(box((g.slot_side, wall, g.block_height), brick), (cx, cy + s * off, g.block_height / 2)) for s in (-1, 1)]
-        self._peg = box((g.peg_side, g.peg_side, g.peg_height), photo("coffee"))
-        self.object_index = len(self._static)
+    def __init__(self, geometry: PegGeometry = PegGeometry(), distance: tuple[float, float] = (0.12, 0.17),
+                 grasp: GraspConfig = GraspConfig(max_reach=0.02, lift=0.06, speed=0.3, gain=0.0),
+                 physics: Physics = Physics(timestep=0.002), camera: Camera = Camera()):
+        self.geometry, self.distance, self.grasp = geometry, distance, grasp
+        self.world = World(peg_parts(geometry, physics), camera)
+        m = self.world.model
+        self._geom = m.geom("peg").id
+        self._body = m.body("peg").id
+        self._qadr = int(m.jnt_qposadr[m.joint("peg").id])
+        geom = self._geom
+        self.world.object_mask = lambda f: f.seg == geom
 
-    def meshes(self, state: np.ndarray) -> list[Mesh]:
-        """Table, the four walls of the fixture, then the peg."""
-        s = np.asarray(state, np.float64)
-        return self._static + [_translate(self._peg, (s[0], s[1], s[2] + self.geometry.peg_height / 2))]
+    def grip(self) -> BodyGrip:
+        return BodyGrip(self.world, "peg", "grip_peg", lambda w, p: self.surface_distance(p), self.grasp)
 
-    def rest_height(self, xy: np.ndarray) -> float:
-        """Height of the peg's bottom when released above ``xy`` [2]: 0 (table, slot) or the rim."""
-        g = self.geometry
-        d = np.abs(np.asarray(xy, np.float64) - np.asarray(g.centre))
-        if (d <= g.clearance + 1e-9).all():
-            return 0.0
-        if (d < 0.5 * (g.block_side + g.peg_side)).all():
-            return g.block_height
-        return 0.0
+    def pose(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The peg's centre ``[3]`` and rotation ``[3, 3]`` in ``state``."""
+        self.world.restore(state)
+        d = self.world.data
+        return d.xpos[self._body].copy(), d.xmat[self._body].reshape(3, 3).copy()
 
-    def surface_distance(self, state: np.ndarray, point: np.ndarray) -> float:
-        """Distance from ``point`` [3] to the peg's box (0 inside)."""
-        g = self.geometry
-        lo = np.array([state[0] - g.peg_side / 2, state[1] - g.peg_side / 2, state[2]])
-        hi = lo + np.array([g.peg_side, g.peg_side, g.peg_height])
-        return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - point, point - hi))))
+    def surface(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pos, rot = self.pose(state)
+        half = 0.5 * np.array([self.geometry.peg_side, self.geometry.peg_side, self.geometry.peg_height])
+        return pos + (_CORNERS * half) @ rot.T, _BOX_FACES
 
-    def execute(self, state: np.ndarray, pick_xyz, place_xyz, record_every: int = 0) -> tuple[np.ndarray, Outcome]:
-        """Move the peg by the horizontal offset of the action when the pick touches it; else do nothing."""
-        state = np.asarray(state, np.float64)
-        pick, place = np.asarray(pick_xyz, np.float64).reshape(3), np.asarray(place_xyz, np.float64).reshape(3)
-        if not (np.isfinite(pick).all() and np.isfinite(place).all()):
-            raise ValueError("pick_xyz and place_xyz must be finite 3D points")
-        if self.surface_distance(state, pick) > self.max_reach:
-            return state.copy(), Outcome(grasped=False)
-        xy = np.clip(state[:2] + (place - pick)[:2], -0.3, 0.3)
-        new = np.array([xy[0], xy[1], self.rest_height(xy)])
-        frames = []
-        if record_every:
-            lift = max(state[2], new[2]) + self.geometry.block_height + 0.02
-            way = [state, [*state[:2], lift], [*new[:2], lift], new]
-            for a, b in zip(way[:-1], way[1:]):
-                frames += [np.asarray(a) + t * (np.asarray(b) - np.asarray(a)) for t in np.linspace(0, 1, 4)[1:]]
-        return new, Outcome(grasped=True, steps=1, frames=frames)
+    def surface_distance(self, point: np.ndarray) -> float:
+        """Distance from ``point`` [3] to the peg's box in the world's current state (0 inside)."""
+        d = self.world.data
+        local = d.xmat[self._body].reshape(3, 3).T @ (np.asarray(point, np.float64) - d.xpos[self._body])
+        half = 0.5 * np.array([self.geometry.peg_side, self.geometry.peg_side, self.geometry.peg_height])
+        return float(np.linalg.norm(np.maximum(0.0, np.abs(local) - half)))
+
+    def rest_state(self, xy: tuple[float, float]) -> np.ndarray:
+        """The peg standing upright at ``xy`` (on the table or in the slot), after settling."""
+        w = self.world
+        mujoco.mj_resetData(w.model, w.data)
+        w.data.qpos[self._qadr:self._qadr + 7] = [xy[0], xy[1], 0.5 * self.geometry.peg_height + 1e-4, 1, 0, 0, 0]
+        mujoco.mj_forward(w.model, w.data)
+        w.settle(min_time=0.1, max_time=1.0, speed=self.grasp.settle_speed)
+        return w.state()
 
     def evaluate(self, state: np.ndarray, goal: np.ndarray) -> Evaluation:
-        """Inserted = within the clearance of the slot centre along x and y, resting in the slot."""
+        """Inserted: the peg's centre within the slot opening horizontally and its bottom below half the fixture."""
         g = self.geometry
-        d = np.abs(np.asarray(state[:2]) - np.asarray(g.centre))
-        inserted = bool((d <= g.clearance + 1e-9).all() and abs(state[2]) < 1e-9)
-        return Evaluation(success=inserted, errors={"position": float(np.linalg.norm(np.asarray(state) - np.asarray(goal)))})
+        pos, rot = self.pose(state)
+        goal_pos, _ = self.pose(goal)
+        bottom = pos[2] - 0.5 * g.peg_height * abs(rot[2, 2])
+        d = np.abs(pos[:2] - np.asarray(g.centre))
+        inserted = bool((d <= g.clearance + 1e-3).all() and bottom < 0.5 * g.block_height)
+        return Evaluation(success=inserted, errors={"position": float(np.linalg.norm(pos - goal_pos))})
 
     def episode(self, seed: int) -> tuple[np.ndarray, np.ndarray]:
         """Goal: the peg inserted at the slot centre; start: the peg moved from there by a random offset.
@@ -123,11 +137,17 @@ class PegTask(Task):
         is drawn from ``distance``; starts that touch the fixture or leave the view are redrawn.
         """
         rng = np.random.default_rng([int(seed), sum(map(ord, self.name))])
-        goal = np.array([*self.geometry.centre, 0.0])
+        g = self.geometry
+        goal = self.rest_state(g.centre)
+        keep_off = 0.5 * (g.block_side + g.peg_side) + 0.005  # closer than this along both axes: touches the fixture
         for _ in range(100):
             ang = rng.uniform(np.pi + 0.3, 2 * np.pi - 0.3)
             r = rng.uniform(*self.distance)
-            start = goal + r * np.array([np.cos(ang), np.sin(ang), 0.0])
-            if self.rest_height(start[:2]) == 0.0 and not self.evaluate(start, goal).success and self.in_view(start):
+            xy = np.asarray(g.centre) + r * np.array([np.cos(ang), np.sin(ang)])
+            if (np.abs(xy - np.asarray(g.centre)) < keep_off).all():
+                continue
+            start = self.rest_state(tuple(xy))
+            if self.in_view(start):
                 return start, goal
         raise RuntimeError("peg: no valid start found; widen PegTask.distance")
+

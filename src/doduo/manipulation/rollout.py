@@ -1,4 +1,4 @@
-"""Rollout GIFs: the current view next to the goal view, with each chosen pick (red) and place (green)."""
+"""Rollout GIFs and MP4s: the current view next to the goal view, with each chosen pick (red) and place (green)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,7 +9,7 @@ from PIL import Image, ImageDraw
 
 
 class RolloutRecorder:
-    """Collects annotated frames of one episode and writes them as an animated GIF (Pillow).
+    """Collects annotated frames of one episode; writes them as an animated GIF (Pillow) or an H.264 MP4 (PyAV).
 
     Args:
         goal_rgb: ``[H, W, 3]`` uint8 goal view, shown on the right of every frame.
@@ -58,3 +58,14 @@ class RolloutRecorder:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.frames[0].save(path, save_all=True, append_images=self.frames[1:], duration=self.durations, loop=0)
         return path
+
+    def save_mp4(self, path: Path, frame_ms: int = 80) -> Path:
+        """Write the frames as an H.264 MP4 at ``1000 / frame_ms`` fps (each frame repeated for its duration)."""
+        from ..track.h264 import H264Writer
+
+        with H264Writer(path, fps=1000.0 / frame_ms) as out:
+            for img, ms in zip(self.frames, self.durations):
+                rgb = np.asarray(img.convert("RGB"))
+                for _ in range(max(1, int(round(ms / frame_ms)))):
+                    out.write(rgb)
+        return Path(path)

@@ -1,17 +1,27 @@
-"""The tabletop scene: a fixed RGB-D camera, a textured table and photo textures from scikit-image.
+"""The tabletop scene in MuJoCo: a textured table, a light, a fixed RGB-D camera and a mocap gripper.
 
 World frame: metres, z up, table plane ``z = 0``. The camera looks down at the table from the
-front (``-y``) at about 60 degrees. Rendering uses :mod:`doduo.render`.
+front (``-y``) at about 60 degrees. A task adds its object (MJCF text) and compiles the scene with
+:func:`build_model`; observations are rendered by :class:`doduo.sim.Renderer`.
+
+The gripper is a mocap body (``gripper``) with a small sphere that collides with nothing; it holds
+objects through equality constraints that the tasks declare inactive and switch on when grasping
+(:mod:`doduo.manipulation.grasp`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
 
-from ..render import Mesh, intrinsics_from_fov, invert, look_at, plane, render_meshes, transform
+from ..render.camera import look_at
+from ..sim import add_look_at_camera, add_photo_material, mujoco, set_offscreen_size
+
+CAMERA_NAME = "front"
+GRIPPER = "gripper"
+PARK = (0.0, 0.0, 1.0)  # gripper position when idle: above and behind the camera, out of view
 
 
 @dataclass(frozen=True)
@@ -21,53 +31,62 @@ class Camera:
     Attributes:
         eye: camera centre in world coordinates (metres).
         target: world point at the image centre.
-        fov_deg: horizontal field of view.
+        fovy_deg: vertical field of view (MuJoCo's ``fovy``; square images have the same horizontal one).
         size: image ``(H, W)``.
     """
 
     eye: tuple[float, float, float] = (0.0, -0.26, 0.46)
     target: tuple[float, float, float] = (0.0, 0.02, 0.0)
-    fov_deg: float = 45.0
+    fovy_deg: float = 45.0
     size: tuple[int, int] = (256, 256)
-
-    @property
-    def intrinsics(self) -> tuple[float, float, float, float]:
-        """``(fx, fy, cx, cy)`` in pixels."""
-        return intrinsics_from_fov(self.fov_deg, self.size)
 
     @property
     def world_to_camera(self) -> np.ndarray:
         """``[4, 4]`` world -> camera transform (camera x right, y down, z forward)."""
         return look_at(self.eye, self.target)
 
-    def to_world(self, points_cam: np.ndarray) -> np.ndarray:
-        """Camera-frame points ``[..., 3]`` -> world ``[..., 3]``."""
-        return transform(points_cam, invert(self.world_to_camera))
 
-    def to_camera(self, points_world: np.ndarray) -> np.ndarray:
-        """World points ``[..., 3]`` -> camera frame ``[..., 3]``."""
-        return transform(points_world, self.world_to_camera)
-
-
-@dataclass
-class Observation:
-    """One RGB-D frame with ground-truth segmentation (the simulator's stand-in for a segmenter).
+@dataclass(frozen=True)
+class Physics:
+    """Engine settings of a scene (``<option>``).
 
     Attributes:
-        rgb: ``[H, W, 3]`` uint8.
-        depth: ``[H, W]`` float32 z-depth in metres, 0 = no surface.
-        mask: ``[H, W]`` bool, True where the manipulated object is visible.
-        mesh_id: ``[H, W]`` int32 visible mesh index (-1 = background).
-        face_id: ``[H, W]`` int32 visible face within the concatenated meshes.
-        bary: ``[H, W, 3]`` float32 barycentric weights of the visible face.
+        timestep: seconds per ``mj_step``.
+        integrator: MuJoCo integrator; ``discrete`` integrates flex elasticity implicitly.
+        solver: constraint solver.
+        iterations: solver iterations per step.
+        tolerance: solver tolerance.
+        cone: friction cone.
     """
 
-    rgb: np.ndarray
-    depth: np.ndarray
-    mask: np.ndarray
-    mesh_id: np.ndarray
-    face_id: np.ndarray
-    bary: np.ndarray
+    timestep: float = 0.01
+    integrator: str = "discrete"
+    solver: str = "Newton"
+    iterations: int = 30
+    tolerance: float = 1e-6
+    cone: str = "pyramidal"
+
+    def xml(self) -> str:
+        """The ``<option>`` element."""
+        return (f'<option timestep="{self.timestep}" integrator="{self.integrator}" solver="{self.solver}" '
+                f'iterations="{self.iterations}" tolerance="{self.tolerance}" cone="{self.cone}"/>')
+
+
+@dataclass(frozen=True)
+class SceneParts:
+    """What a task adds to the scene.
+
+    Attributes:
+        body: MJCF elements inside ``<worldbody>`` (the object, fixtures).
+        equality: MJCF elements inside ``<equality>`` (the gripper's inactive grasp constraints).
+        materials: material name -> ``[H, W, 3]`` uint8 photo shown by it.
+        physics: engine settings.
+    """
+
+    body: str
+    equality: str = ""
+    materials: dict = field(default_factory=dict)
+    physics: Physics = field(default_factory=Physics)
 
 
 def _gray(img: np.ndarray) -> np.ndarray:
@@ -90,51 +109,48 @@ def table_texture() -> np.ndarray:
     """A light wooden-looking table top: warm colour modulated by the ``gravel`` photo at low contrast."""
     g = photo("gravel")[..., 0].astype(np.float64) / 255.0
     base = np.array([196.0, 170.0, 132.0])
-    tex = base * (0.9 + 0.2 * (g[..., None] - 0.5))
-    out = np.clip(tex, 0, 255).astype(np.uint8)
+    out = np.clip(base * (0.9 + 0.2 * (g[..., None] - 0.5)), 0, 255).astype(np.uint8)
     out.setflags(write=False)
     return out
 
 
-def table_mesh(side: float = 0.9) -> Mesh:
-    """The table top: a ``side`` x ``side`` textured square at z = 0."""
-    return plane(side, side, texture=table_texture())
+def scene_xml(parts: SceneParts, table_side: float = 0.9) -> str:
+    """The whole MJCF document (without camera and textures, which :func:`build_model` adds)."""
+    h = 0.5 * table_side
+    return f"""<mujoco model="doduo_tabletop">
+  {parts.physics.xml()}
+  <visual><headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35" specular="0 0 0"/></visual>
+  <worldbody>
+    <light name="sun" pos="0.3 -0.4 1.0" dir="-0.3 0.4 -1.0" directional="true" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
+    <geom name="table" type="plane" size="{h} {h} 0.01" material="table" friction="0.8 0.005 0.0001"/>
+    <body name="{GRIPPER}" mocap="true" pos="{PARK[0]} {PARK[1]} {PARK[2]}">
+      <geom name="gripper_tip" type="sphere" size="0.006" contype="0" conaffinity="0" rgba="0.9 0.1 0.1 1"/>
+    </body>
+    {parts.body}
+  </worldbody>
+  <equality>{parts.equality}</equality>
+</mujoco>"""
 
 
-def light_direction(camera: Camera, world_dir: Sequence[float] = (0.3, -0.4, 1.0)) -> np.ndarray:
-    """Direction towards the light (from the upper front-right) in camera coordinates."""
-    d = np.asarray(world_dir, dtype=np.float64)
-    return camera.world_to_camera[:3, :3] @ (d / np.linalg.norm(d))
+def build_model(parts: SceneParts, camera: Camera) -> "mujoco.MjModel":
+    """Compile the scene: table, light, camera ``front``, gripper and the task's parts."""
+    spec = mujoco.MjSpec.from_string(scene_xml(parts))
+    add_photo_material(spec, "table", table_texture(), texrepeat=(3.0, 3.0), specular=0.0)
+    for name, image in parts.materials.items():
+        add_photo_material(spec, name, np.asarray(image, np.uint8), specular=0.0)
+    add_look_at_camera(spec.worldbody, CAMERA_NAME, camera.eye, camera.target, camera.fovy_deg)
+    set_offscreen_size(spec, *camera.size)
+    return spec.compile()
 
 
-def render(meshes: Sequence[Mesh], camera: Camera, object_index: int) -> Observation:
-    """Render world-frame ``meshes`` with Lambert shading; ``object_index`` is the manipulated mesh."""
-    out = render_meshes(list(meshes), camera.world_to_camera, camera.intrinsics, camera.size, background=0,
-                        shading=True, light_dir=light_direction(camera), ambient=0.55)
-    return Observation(rgb=out.rgb, depth=out.depth, mask=out.mesh_id == object_index, mesh_id=out.mesh_id,
-                       face_id=out.face_id, bary=out.bary)
+def floats(values: np.ndarray, digits: int = 6) -> str:
+    """Numbers as the space-separated text MJCF attributes take."""
+    return " ".join(f"{v:.{digits}g}" for v in np.asarray(values, np.float64).ravel())
 
 
-def true_flow(obs: Observation, meshes_now: Sequence[Mesh], meshes_goal: Sequence[Mesh], camera: Camera) -> np.ndarray:
-    """Ground-truth flow from ``obs`` (rendered from ``meshes_now``) to the goal configuration.
-
-    Every visible surface point keeps its face and barycentric coordinates; its goal position is the
-    same combination of the goal mesh's vertices, projected into the camera. Occlusion in the goal
-    is ignored (the flow says where the material went, visible or not).
-
-    Returns:
-        ``[H, W, 2]`` float32 flow (x, y) in pixels; 0 on background.
-    """
-    from ..render import project
-
-    h, w = obs.depth.shape
-    flow = np.zeros((h, w, 2), np.float32)
-    faces = np.concatenate([m.faces + sum(len(q.vertices) for q in meshes_now[:i]) for i, m in enumerate(meshes_now)])
-    goal_v = np.concatenate([m.vertices for m in meshes_goal])  # [V, 3]
-    hit = obs.face_id >= 0
-    tri = goal_v[faces[obs.face_id[hit]]]  # [N, 3, 3]
-    pts = (obs.bary[hit][..., None] * tri).sum(1)  # [N, 3]
-    px = project(camera.to_camera(pts), camera.intrinsics)  # [N, 2]
-    ys, xs = np.nonzero(hit)
-    flow[hit] = (px - np.stack([xs, ys], 1)).astype(np.float32)
-    return flow
+def as_point(values: Sequence[float]) -> np.ndarray:
+    """A finite ``[3]`` point, or a one-line ValueError."""
+    p = np.asarray(values, np.float64).reshape(-1)
+    if p.shape != (3,) or not np.isfinite(p).all():
+        raise ValueError(f"expected a finite 3D point, got {values!r}")
+    return p
