@@ -62,3 +62,14 @@ def official_ckpt(tmp_path_factory, recipe_sd) -> Path:
     path = tmp_path_factory.mktemp("ckpt") / "doduo_official_recipe.pth"
     torch.save({"cur_step": 0, "cur_epoch": 0, "state_dict": recipe_sd, "optimizer": {}, "scheduler": {}}, path)
     return path
+
+
+@pytest.fixture(scope="session")
+def gl_backend() -> str:
+    """The headless MuJoCo GL backend (``doduo.sim.select_backend``), or a skip that says why none works."""
+    from doduo.sim import BackendError, select_backend
+
+    try:
+        return select_backend()
+    except BackendError as exc:
+        pytest.skip(f"MuJoCo cannot render headless here: {exc}")

@@ -13,18 +13,13 @@ from doduo.articulation.objects import OBJECTS  # noqa: E402
 from doduo.articulation.synthetic import build_scene, make_samples, render_sample, true_flow, visibility  # noqa: E402
 from doduo.cli import main  # noqa: E402
 from doduo.conventions import warp  # noqa: E402
-from doduo.render.camera import depth_to_points, invert, transform  # noqa: E402
+from doduo.camera import depth_to_points, invert, transform  # noqa: E402
 
 mujoco = sim.mujoco
 SIZE = (96, 96)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def gl_backend() -> str:
-    try:
-        return sim.select_backend()
-    except sim.BackendError as exc:
-        pytest.skip(f"MuJoCo cannot render headless here: {exc}")
+pytestmark = pytest.mark.usefixtures("gl_backend")  # tests/conftest.py: skips, saying why, without headless GL
 
 
 @pytest.fixture(scope="module")

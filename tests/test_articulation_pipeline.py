@@ -98,7 +98,7 @@ def test_draw_joint_marks_the_projected_axis(samples):
     img = draw_joint(np.zeros((96, 96, 3), np.uint8), s.joint, s.intrinsics, gt=s.joint)
     red = (img[..., 0] > 150) & (img[..., 1] < 100)
     assert red.sum() > 20
-    from doduo.render import project
+    from doduo.camera import project
 
     px = np.rint(project(s.joint.pivot, s.intrinsics)).astype(int)
     if (0 <= px).all() and (px < 96).all():

@@ -22,14 +22,7 @@ from doduo.manipulation.tasks import cloth_task, plush_task  # noqa: E402
 SMALL = Camera(size=(96, 96))
 
 
-@pytest.fixture(scope="module", autouse=True)
-def gl_backend() -> str:
-    from doduo.sim import BackendError, select_backend
-
-    try:
-        return select_backend()
-    except BackendError as exc:
-        pytest.skip(f"MuJoCo cannot render headless here: {exc}")
+pytestmark = pytest.mark.usefixtures("gl_backend")  # tests/conftest.py: skips, saying why, without headless GL
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import torch
 from doduo.base import CorrespondenceModel, FlowResult
 from doduo.manipulation import CorrespondencePolicy, PolicyConfig, SelectionConfig
 from doduo.manipulation.geometry import depth_at, lift
-from doduo.render import project
+from doduo.camera import project
 
 K = (120.0, 110.0, 31.5, 23.5)
 

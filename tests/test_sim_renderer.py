@@ -5,19 +5,14 @@ import numpy as np
 import pytest
 
 sim = pytest.importorskip("doduo.sim", reason="mujoco is not installed (pip install mujoco; scripts/setup.sh does)")
-from doduo.render.camera import depth_to_points, look_at, project, transform  # noqa: E402
+from doduo.camera import depth_to_points, look_at, project, transform  # noqa: E402
 from doduo.sim import backend as backend_mod  # noqa: E402
 
 mujoco = sim.mujoco
 H, W = 120, 160
 
 
-@pytest.fixture(scope="module", autouse=True)
-def gl_backend() -> str:
-    try:
-        return sim.select_backend()
-    except sim.BackendError as exc:
-        pytest.skip(f"MuJoCo cannot render headless here: {exc}")
+pytestmark = pytest.mark.usefixtures("gl_backend")  # tests/conftest.py: skips, saying why, without headless GL
 
 
 def _scene(sensor_camera: bool = False):

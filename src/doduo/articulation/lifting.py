@@ -12,7 +12,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..render.camera import backproject, check_intrinsics
+from ..camera import backproject, check_intrinsics
 
 
 @dataclass

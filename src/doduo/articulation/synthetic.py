@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..render.camera import depth_to_points, invert, project, transform
+from ..camera import depth_to_points, invert, project, transform
 from ..sim import Renderer, add_look_at_camera, add_photo_material, engine_version, fovy_for_intrinsics, mujoco, set_offscreen_size
 from .joints import Joint
 from .objects import OBJECTS, ArticulatedObject, random_texture

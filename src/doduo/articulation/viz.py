@@ -6,7 +6,7 @@ from typing import Optional, Sequence
 import cv2
 import numpy as np
 
-from ..render.camera import project
+from ..camera import project
 from .joints import Joint
 
 RED, GREEN = (230, 40, 40), (40, 200, 60)  # estimate, ground truth (as in the paper's figure)

@@ -5,6 +5,8 @@ import argparse
 import json
 from pathlib import Path
 
+from .common import device, positive_int
+
 DEFAULT_MODELS = "doduo,dinov2-softargmax,dis"
 
 
@@ -14,17 +16,17 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="manipulate_command", metavar="SUBCOMMAND")
     b = sub.add_parser("bench", help="MuJoCo benchmark: cloth, plush and peg insertion; prints successes per task")
     b.add_argument("--task", default="all", help="cloth, plush, peg, a comma list, or all (default)")
-    b.add_argument("--episodes", type=int, default=10, help="episodes per task (default 10)")
+    b.add_argument("--episodes", type=positive_int, default=10, help="episodes per task (default 10)")
     b.add_argument("--models", default=DEFAULT_MODELS,
                    help=f"comma list of registry names, checkpoint paths or 'oracle' (exact simulator flow); default {DEFAULT_MODELS}")
-    b.add_argument("--max-iters", type=int, default=5, help="pick-and-place budget per episode (default 5)")
-    b.add_argument("--size", type=int, default=256, help="square image size of the camera (default 256)")
+    b.add_argument("--max-iters", type=positive_int, default=5, help="pick-and-place budget per episode (default 5)")
+    b.add_argument("--size", type=positive_int, default=256, help="square image size of the camera (default 256)")
     b.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
     b.add_argument("--rule", default="largest", choices=("largest", "median", "random"), help="point-selection rule")
     b.add_argument("--quantile", type=float, default=0.9, help="displacement quantile for --rule largest (default 0.9)")
     b.add_argument("--json", dest="json_out", default=None, help="write the full report (settings, per-episode logs) here")
     b.add_argument("--gif-dir", default=None, help="write one rollout GIF and one H.264 MP4 per episode into this folder")
-    b.add_argument("--device", default="cpu")
+    b.add_argument("--device", type=device, default="cpu")
     b.add_argument("--quiet", action="store_true", help="no per-episode lines")
     b.set_defaults(func=_bench)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])

@@ -15,7 +15,7 @@ from typing import Callable, Optional, Sequence, Union
 
 import numpy as np
 
-from ..render.camera import transform
+from ..camera import transform
 from ..sim import engine_version, mujoco
 from .peg import PegTask
 from .policy import CorrespondencePolicy, PolicyConfig

@@ -1,6 +1,6 @@
 """Back-projection of chosen pixels into 3D with robust depth look-up.
 
-Camera frame and pixel conventions are those of :mod:`doduo.render.camera`: x right, y down,
+Camera frame and pixel conventions are those of :mod:`doduo.camera`: x right, y down,
 z forward; pixel (x, y) with centres at integers; intrinsics ``(fx, fy, cx, cy)``.
 """
 from __future__ import annotations
@@ -9,7 +9,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..render.camera import backproject
+from ..camera import backproject
 
 
 def depth_at(depth: np.ndarray, px: Sequence[float], window: int = 1, mask: Optional[np.ndarray] = None) -> float:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..render.camera import backproject, invert, project, transform
+from ..camera import backproject, invert, project, transform
 from .world import Observation
 
 

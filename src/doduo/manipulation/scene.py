@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..render.camera import look_at
+from ..camera import look_at
 from ..sim import add_look_at_camera, add_photo_material, mujoco, set_offscreen_size
 
 CAMERA_NAME = "front"

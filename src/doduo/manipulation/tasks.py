@@ -13,7 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..render.camera import invert, project, transform
+from ..camera import invert, project, transform
 from ..sim import Frame, mujoco
 from .bodies import FlexBody, FlexMaterial, cloth_sheet, placed, plush
 from .geometry import lift

@@ -1,4 +1,4 @@
-"""MuJoCo's OpenGL camera in the project's pinhole convention (:mod:`doduo.render.camera`).
+"""MuJoCo's OpenGL camera in the project's pinhole convention (:mod:`doduo.camera`).
 
 MuJoCo renders with an OpenGL camera (x right, y up, looking down -z) whose frustum at the near
 plane ``n`` spans ``[l, r] x [b, t]``; the image rows come back top first. doduo's camera frame is
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..render.camera import Intrinsics
+from ..camera import Intrinsics
 
 
 def frustum_halfwidth(cam, height: int, width: int) -> float:
@@ -61,7 +61,7 @@ def gl_cam_to_world(cam) -> np.ndarray:
 
 def mujoco_camera_quat(world_to_camera: np.ndarray) -> np.ndarray:
     """MuJoCo camera orientation (quaternion w, x, y, z) for a doduo world -> camera pose
-    (``p_cam = R p_world + t``, e.g. :func:`doduo.render.look_at`): MuJoCo's camera axes are
+    (``p_cam = R p_world + t``, e.g. :func:`doduo.camera.look_at`): MuJoCo's camera axes are
     (x, -y, -z) of doduo's."""
     R = np.asarray(world_to_camera, dtype=np.float64)[:3, :3]
     frame = R.T @ np.diag([1.0, -1.0, -1.0])  # [3, 3] columns = MuJoCo camera axes in world coordinates

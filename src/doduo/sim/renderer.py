@@ -15,7 +15,7 @@ from typing import Optional, Union
 
 import numpy as np
 
-from ..render.camera import Intrinsics, invert
+from ..camera import Intrinsics, invert
 from .backend import select_backend
 from .camera import gl_cam_to_world, gl_intrinsics
 from .engine import mujoco

@@ -5,7 +5,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..render.camera import look_at
+from ..camera import look_at
 from .camera import mujoco_camera_quat
 from .engine import mujoco
 
