@@ -98,6 +98,20 @@ def test_exif_orientation_is_applied(tmp_path):
     want = np.asarray(ImageOps.exif_transpose(Image.open(tmp_path / "rot.jpg")).convert("RGB"))
     assert got.shape == (64, 40, 3) and np.array_equal(got, want)
     assert got[:8, -8:, 0].mean() > 200 and got[:8, :8, 0].mean() < 50  # the red corner went to the top right
+    stored = read_image(tmp_path / "rot.jpg", upright=False)  # RGB-D: kept pixel-aligned with the depth map
+    assert stored.shape == (40, 64, 3) and stored[:8, :8, 0].mean() > 200
+
+
+def test_articulation_mask_keeps_the_stored_layout(tmp_path):
+    from doduo.articulation.io import read_mask
+
+    mask = np.zeros((40, 64), np.uint8)
+    mask[:8, :8] = 255
+    exif = Image.Exif()
+    exif[0x0112] = 6
+    Image.fromarray(mask).save(tmp_path / "mask.jpg", exif=exif, quality=95)
+    got = read_mask(tmp_path / "mask.jpg")
+    assert got.shape == (40, 64) and got[:8, :8].all()  # like the depth map: no EXIF rotation
 
 
 def test_pixel_budget_downscales_with_a_notice(official_ckpt):

@@ -29,8 +29,11 @@ class ImageInputError(ValueError):
     """Raised for inputs that cannot be turned into an RGB image batch."""
 
 
-def read_image(path: Union[str, os.PathLike]) -> np.ndarray:
-    """Read an image file as uint8 RGB [H, W, 3], upright (EXIF orientation applied).
+def read_image(path: Union[str, os.PathLike], upright: bool = True) -> np.ndarray:
+    """Read an image file as uint8 RGB [H, W, 3], upright (EXIF orientation applied) by default.
+
+    ``upright=False`` keeps the stored pixel layout (for an RGB frame that is pixel-aligned with a
+    depth map, whose formats carry no orientation).
 
     Grayscale, palette and RGBA are converted; 16-bit grayscale is scaled to 8 bits (v / 257).
     A file whose header claims more pixels than Pillow's decompression-bomb guard allows
@@ -41,7 +44,8 @@ def read_image(path: Union[str, os.PathLike]) -> np.ndarray:
         raise ImageInputError(f"image file not found: {path}")
     try:
         with Image.open(path) as im:
-            ImageOps.exif_transpose(im, in_place=True)  # upright, without a copy of the pixels
+            if upright:
+                ImageOps.exif_transpose(im, in_place=True)  # upright, without a copy of the pixels
             return pil_to_array(im, str(path))
     except Image.DecompressionBombError as exc:
         raise ImageInputError(f"{path}: {exc}; if the file is trusted, raise PIL.Image.MAX_IMAGE_PIXELS") from None

@@ -55,7 +55,7 @@ def read_mask(path: PathLike) -> np.ndarray:
     if path.suffix.lower() == ".npy":
         m = np.load(path, allow_pickle=False)
     else:
-        m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        m = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE | cv2.IMREAD_IGNORE_ORIENTATION)  # aligned with the depth
         if m is None:
             raise ValueError(f"cannot decode mask image {path}")
     if m.ndim != 2:

@@ -20,7 +20,8 @@ def _run_estimate(args: argparse.Namespace) -> int:
     if missing:
         raise ValueError(f"missing --{', --'.join(m if m != 'output' else 'output/-o' for m in missing)}; "
                          "see `doduo articulation --help`")
-    src_rgb, dst_rgb = read_image(args.src[0]), read_image(args.dst[0])
+    # as stored, like the depth maps and the mask: an EXIF rotation of the RGB alone would misalign them
+    src_rgb, dst_rgb = read_image(args.src[0], upright=False), read_image(args.dst[0], upright=False)
     src_depth, dst_depth = read_depth(args.src[1], args.depth_scale), read_depth(args.dst[1], args.depth_scale)
     for name, rgb, depth in (("src", src_rgb, src_depth), ("dst", dst_rgb, dst_depth)):
         if rgb.shape[:2] != depth.shape:
