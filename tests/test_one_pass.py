@@ -17,13 +17,14 @@ from PIL import Image
 from fakes import TinyBackbone
 
 from doduo.baselines.opencv_flow import DISFlow
+from doduo.conventions import grid_points
 from doduo.eval.matching import match_with_backward
 from doduo.io import read_flo
 from doduo.model import DoduoModel
 from doduo.models.doduo_net import DoduoNet
 from doduo.pair_outputs import write_pair_outputs
 from doduo.track import track_points
-from doduo.viz import draw_matches, grid_points
+from doduo.viz import draw_matches
 
 
 class Counted:
@@ -69,7 +70,7 @@ def test_write_pair_outputs_runs_the_network_once_and_writes_the_same_files(tiny
     # the old path: predict for the dense files, then match (a second pass) for matches.png
     count.reset()
     res = model.predict(a, b)
-    pts = grid_points(*a.shape[:2], 20)
+    pts = grid_points(*a.shape[:2], 4).astype(np.float32)  # write_pair_outputs' grid for n_points=20: 4 x 4
     old = model.match(a, b, pts)
     assert (count.images, count.pairs) == (4, 2)
     flow = res.flow[0].numpy()
@@ -88,7 +89,7 @@ def test_write_pair_outputs_runs_the_network_once_and_writes_the_same_files(tiny
 
 def test_match_from_equals_match_for_dense_models():
     a, b = _pair()
-    model, pts = DISFlow(), grid_points(*a.shape[:2], 30)
+    model, pts = DISFlow(), grid_points(*a.shape[:2], 5)
     old, new = model.match(a, b, pts), model.match_from(model.predict(a, b), pts)
     np.testing.assert_array_equal(new.points.numpy(), old.points.numpy())
     np.testing.assert_array_equal(new.confidence.numpy(), old.confidence.numpy())

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from typing import Iterator, Optional
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -100,3 +101,14 @@ def low_to_full_coords(points_low: torch.Tensor, factor: int = 8) -> torch.Tenso
 def full_to_low_coords(points: torch.Tensor, factor: int = 8) -> torch.Tensor:
     """Inverse of :func:`low_to_full_coords`."""
     return (points + 0.5) / factor - 0.5
+
+
+def grid_points(height: int, width: int, n: int) -> np.ndarray:
+    """An n x n grid of query points ``[n*n, 2]`` (x, y): the centres of an n x n tiling of the image
+    (in pixel coordinates, pixel centres at integers; the one grid of the package)."""
+    if n < 1:
+        raise ValueError(f"grid size must be >= 1, got {n}")
+    xs = (np.arange(n) + 0.5) * width / n - 0.5
+    ys = (np.arange(n) + 0.5) * height / n - 0.5
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([gx.ravel(), gy.ravel()], -1)

@@ -11,9 +11,9 @@ import torch
 from PIL import Image
 
 from .base import CorrespondenceModel
-from .conventions import warp_blocks
+from .conventions import grid_points, warp_blocks
 from .io import ImageLike, to_pair, write_flo
-from .viz import draw_matches, flow_to_color, grid_points
+from .viz import draw_matches, flow_to_color
 
 BLOCK_ROWS = 256  # picture conversions and warped.png run in blocks of rows (bounded memory for huge inputs)
 PAIR_FILES = ("flow.npy", "flow.flo", "flow.png", "warped.png", "matches.png", "summary.json")  # what is written
@@ -60,7 +60,7 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     for r, block in warp_blocks(b[:1], res.flow[:1].cpu(), BLOCK_ROWS):
         warped[r:r + block.shape[2]] = _to_uint8(block[0].clamp_(0, 1))
     save("warped.png", lambda p: Image.fromarray(warped).save(p))
-    pts = grid_points(*a8.shape[:2], n_points)
+    pts = grid_points(*a8.shape[:2], max(1, round(n_points ** 0.5))).astype(np.float32)  # about n_points
     m = model.match_from(res, pts)  # the matches of the same pass, no second run
     save("matches.png", lambda p: Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy())).save(p))
     summary = {

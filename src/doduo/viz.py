@@ -101,10 +101,3 @@ def draw_matches(src: np.ndarray, dst: np.ndarray, p_src: np.ndarray, p_dst: np.
         cv2.circle(canvas, pa, radius, c, -1, cv2.LINE_AA)
         cv2.circle(canvas, pb, radius, c, -1, cv2.LINE_AA)
     return canvas
-
-
-def grid_points(h: int, w: int, n: int) -> np.ndarray:
-    """About n points [N, 2] (x, y) on a regular grid with a margin, at pixel centres."""
-    step = max(1, int(np.sqrt(h * w / max(n, 1))))
-    ys, xs = np.mgrid[step // 2 : h : step, step // 2 : w : step]
-    return np.stack([xs.ravel(), ys.ravel()], 1).astype(np.float32)

@@ -52,16 +52,6 @@ def read_frame(path: Union[str, os.PathLike], index: int) -> np.ndarray:
     raise ValueError(f"{path} has fewer than {index + 1} frames; choose a smaller --query-frame")
 
 
-def grid_points(height: int, width: int, n: int) -> np.ndarray:
-    """An n x n grid of points ``[n*n, 2]`` (x, y): centres of an n x n tiling of the frame."""
-    if n < 1:
-        raise ValueError(f"grid size must be >= 1, got {n}")
-    xs = (np.arange(n) + 0.5) * width / n - 0.5
-    ys = (np.arange(n) + 0.5) * height / n - 0.5
-    gx, gy = np.meshgrid(xs, ys)
-    return np.stack([gx.ravel(), gy.ravel()], -1)
-
-
 def load_points(path: Union[str, os.PathLike]) -> np.ndarray:
     """Query points ``[N, 2]`` (x, y) from ``.npy`` or a text/CSV file with two columns (header allowed)."""
     path = Path(path)
