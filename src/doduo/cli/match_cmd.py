@@ -46,7 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("dst", help="target image file")
     p.add_argument("-o", "--output", required=True, help="output folder")
     add_model_options(p)
-    p.add_argument("--points", type=positive_int, default=60, help="number of correspondences drawn in matches.png")
+    p.add_argument("--points", type=positive_int, default=60, help="about how many correspondences matches.png draws (an n x n grid, n = round(sqrt(N)))")
     p.add_argument("--quiet", action="store_true", help="no status messages on stderr (the summary still prints)")
     p.set_defaults(func=_run_match)
     d = sub.add_parser("download", help="fetch weights from their online source (needs network)")
