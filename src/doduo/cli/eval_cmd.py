@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 from typing import Optional
 
+from ..eval.matching import FB_THRESHOLD
 from .common import device, positive_float, positive_int
 
 SUMMARY_KEYS = ("aj_oracle", "aj_honest", "delta_avg", "oa_honest", "ad")
@@ -23,8 +24,8 @@ def register(subparsers) -> None:
     t.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
     t.add_argument("--query-mode", choices=("first", "strided"), default="first")
     t.add_argument("--resolution", type=int, default=256, help="evaluation raster side (TAP-Vid: 256)")
-    t.add_argument("--fb-threshold", type=positive_float, default=4.0,
-                   help="forward-backward occlusion threshold in raster px (honest AJ); default 4")
+    t.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
+                   help=f"forward-backward occlusion threshold in raster px (honest AJ); default {FB_THRESHOLD:g}")
     t.add_argument("--conf-threshold", type=float, default=None, help="also occlude when confidence is below this")
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
     t.add_argument("--max-videos", type=positive_int, default=None, help="evaluate only the first N videos")

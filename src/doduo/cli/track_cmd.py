@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..eval.matching import FB_THRESHOLD
 from .common import check_outputs, device, nonnegative_int, positive_float, positive_int
 
 
@@ -18,8 +19,8 @@ def register(subparsers) -> None:
     p.add_argument("-o", "--output", required=True, help="output prefix: writes OUT.npz and OUT.csv (OUT's dots are kept)")
     p.add_argument("--overlay", default=None, help="overlay video (.mp4/.avi/.gif); default OUT.mp4, 'none' to skip")
     p.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
-    p.add_argument("--fb-threshold", type=positive_float, default=4.0,
-                   help="forward-backward visibility threshold, px at a 256-px longer side (default 4)")
+    p.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
+                   help=f"forward-backward visibility threshold, px at a 256-px longer side (default {FB_THRESHOLD:g})")
     p.add_argument("--no-backward", action="store_true", help="skip the backward pass (faster; no occlusion estimate)")
     p.add_argument("--max-side", type=nonnegative_int, default=None,
                    help="longer side of the working resolution (default 256, as TAP-Vid's protocol; 0 = the video's own "

@@ -15,6 +15,10 @@ import numpy as np
 
 from ..base import CorrespondenceModel, MatchResult
 
+# forward-backward check: a point is occluded when its round trip misses by more than this many pixels
+# of a 256-px raster (TAP-Vid's evaluation raster; `doduo track` scales it with the video's longer side)
+FB_THRESHOLD = 4.0
+
 
 @dataclass
 class FrameMatches:

@@ -19,11 +19,10 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..base import CorrespondenceModel
-from .matching import match_with_backward, predict_occlusion
+from .matching import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .metrics import THRESHOLDS, average_distance, compute_tapvid_metrics
 from .tapvid import TapVidVideo, pixel_to_raster, raster_to_pixel
 
-DEFAULT_FB_THRESHOLD = 4.0  # px in the 256x256 evaluation raster
 FB_SWEEP = (2.0, 4.0, 8.0, 16.0)
 DEFAULT_GAP_BUCKETS = ((1, 5), (6, 15), (16, 10**9))
 
@@ -41,7 +40,7 @@ class ProtocolConfig:
     """
 
     query_mode: str = "first"
-    fb_threshold: Optional[float] = DEFAULT_FB_THRESHOLD
+    fb_threshold: Optional[float] = FB_THRESHOLD
     conf_threshold: Optional[float] = None
     backward: bool = True
     gap_buckets: Sequence[Sequence[int]] = field(default_factory=lambda: DEFAULT_GAP_BUCKETS)

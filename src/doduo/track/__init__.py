@@ -7,11 +7,11 @@
 """
 from .h264 import H264Writer
 from .overlay import OverlayWriter
-from .tracker import (DEFAULT_FB_THRESHOLD, DEFAULT_MAX_SIDE, PointTracks, TrackResult, output_paths, save_tracks,
+from .tracker import (FB_THRESHOLD, DEFAULT_MAX_SIDE, PointTracks, TrackResult, output_paths, save_tracks,
                       track_points, track_video, working_side)
 from ..conventions import grid_points
 from .video import iter_frames, load_points, read_frame, video_info
 
 __all__ = ["track_video", "TrackResult", "save_tracks", "OverlayWriter", "H264Writer", "grid_points", "load_points", "iter_frames",
-           "read_frame", "video_info", "DEFAULT_FB_THRESHOLD", "DEFAULT_MAX_SIDE", "track_points", "PointTracks",
+           "read_frame", "video_info", "FB_THRESHOLD", "DEFAULT_MAX_SIDE", "track_points", "PointTracks",
            "working_side", "output_paths"]

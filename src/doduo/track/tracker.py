@@ -19,10 +19,9 @@ import torch
 from tqdm.auto import tqdm
 
 from ..base import CorrespondenceModel
-from ..eval.matching import match_with_backward, predict_occlusion
+from ..eval.matching import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
-DEFAULT_FB_THRESHOLD = 4.0  # px at a 256-px longer side; scaled with the video size
 DEFAULT_MAX_SIDE = 256  # `doduo track`'s working resolution: longer side, as TAP-Vid's 256x256 protocol
 
 
@@ -69,7 +68,7 @@ def track_video(
     video: Union[str, os.PathLike],
     query_frame: int,
     points: np.ndarray,
-    fb_threshold: Optional[float] = DEFAULT_FB_THRESHOLD,
+    fb_threshold: Optional[float] = FB_THRESHOLD,
     max_frames: Optional[int] = None,
     progress: bool = True,
     on_frame: Optional[Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]] = None,
@@ -196,7 +195,7 @@ def track_points(
     model: CorrespondenceModel,
     video,
     queries,
-    fb_threshold: Optional[float] = DEFAULT_FB_THRESHOLD,
+    fb_threshold: Optional[float] = FB_THRESHOLD,
     max_side: Optional[int] = None,
     progress: bool = False,
 ) -> PointTracks:
