@@ -10,7 +10,6 @@ Nothing here touches the network except :func:`download`, which a user calls exp
 from __future__ import annotations
 
 import os
-import tempfile
 import urllib.request
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -19,6 +18,7 @@ from typing import Callable, Optional, Union
 
 import torch
 
+from ..atomic import atomic_write
 from .base import MissingWeightsError, SemanticBackbone, cache_dir
 from .dinov2_onnx import DINOV2_VITS14, INSTALL_HINT, hf_dinov2_to_vit, load_dinov2_vits14
 from .vit import DINO_VITS8, VisionTransformer
@@ -164,15 +164,9 @@ def download(name: str, cache: Optional[PathLike] = None) -> Path:
     if spec.url is None:
         raise ValueError(f"{name} has no online source; its weights come offline: {spec.weights}")
     dest = cache_dir(cache) / spec.cache_file
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=dest.name + ".", suffix=".tmp", dir=dest.parent)
-    try:
-        with os.fdopen(fd, "wb") as out, urllib.request.urlopen(spec.url, timeout=60) as resp:  # noqa: S310
+    with atomic_write(dest) as tmp:  # checked before it replaces anything
+        with open(tmp, "wb") as out, urllib.request.urlopen(spec.url, timeout=60) as resp:  # noqa: S310
             while chunk := resp.read(1 << 20):
                 out.write(chunk)
-        _load_into(spec.builder(), _read_weights(Path(tmp)), spec.url)
-        os.replace(tmp, dest)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        _load_into(spec.builder(), _read_weights(tmp), spec.url)
     return dest
