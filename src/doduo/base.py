@@ -17,6 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from .conventions import full_to_low_coords, sample
+from .models.matching import Matching
 from .io import ImageLike, to_pair
 
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
@@ -47,7 +48,7 @@ class FlowResult:
     confidence: Optional[torch.Tensor] = None
     candidate_mask: Optional[torch.Tensor] = None
     stride: tuple[float, float] = (1.0, 1.0)
-    matching: Optional[object] = None
+    matching: Optional[Matching] = None
     working_size: Optional[tuple[int, int]] = None
 
 
