@@ -13,7 +13,7 @@ from typing import Iterable, Iterator, Optional, Sequence
 
 import numpy as np
 
-from ..base import CorrespondenceModel, MatchResult
+from ..base import CorrespondenceModel
 
 # forward-backward check: a point is occluded when its round trip misses by more than this many pixels
 # of a 256-px raster (TAP-Vid's evaluation raster; `doduo track` scales it with the video's longer side)
@@ -33,19 +33,6 @@ class FrameMatches:
     points: np.ndarray
     confidence: np.ndarray
     fb_error: np.ndarray
-
-
-def match_many(model: CorrespondenceModel, query_image, frames: Iterable, points: np.ndarray) -> Iterator[MatchResult]:
-    """Match ``points`` [N, 2] of ``query_image`` into each of ``frames``.
-
-    Uses ``model.match_frames`` (which computes per-image work of the query frame once) when the
-    model has it, else calls ``model.match`` per frame.
-    """
-    if hasattr(model, "match_frames"):
-        yield from model.match_frames(query_image, frames, points)
-    else:
-        for frame in frames:
-            yield model.match(query_image, frame, points)
 
 
 def match_with_backward(
@@ -72,7 +59,7 @@ def match_with_backward(
             yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
                                confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=err)
         return
-    for res in match_many(model, query_image, frames, points):
+    for res in model.match_frames(query_image, frames, points):
         yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
                            confidence=res.confidence.detach().cpu().numpy().astype(np.float64),
                            fb_error=np.full(points.shape[0], np.nan))
