@@ -42,6 +42,13 @@ def bundled_weights() -> Path:
     return Path(str(resources.files("doduo") / "weights" / DEFAULT_WEIGHTS))
 
 
+def weights_file(name: str) -> Optional[Path]:
+    """The weights file behind a model name: the bundled default for ``doduo``, a checkpoint path as
+    given; None for other registry names (baselines, downloaded weights) or a missing file."""
+    path = bundled_weights() if name == "doduo" else Path(name)
+    return path if path.is_file() else None
+
+
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = bundled_weights()

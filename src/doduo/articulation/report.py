@@ -13,8 +13,6 @@ re-measured alone; the samples depend only on the settings, so the merged table 
 """
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
 from typing import Optional, Sequence
 
 from ..sim.backend import current_backend
@@ -30,17 +28,14 @@ def engine_info() -> dict:
 
 def weights_info(methods: Sequence[str]) -> dict:
     """``{method: {"file", "sha256"}}`` for ``doduo`` (the bundled default weights) and methods given as files."""
+    from ..eval.fingerprint import file_sha256
+    from ..pretrained import weights_file
+
     out = {}
     for m in methods:
-        if m == "doduo":
-            from ..pretrained import bundled_weights
-
-            path = bundled_weights()
-        elif Path(m).is_file():
-            path = Path(m)
-        else:
-            continue
-        out[m] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+        path = weights_file(m)
+        if path is not None:
+            out[m] = {"file": path.name, "sha256": file_sha256(path)}
     return out
 
 

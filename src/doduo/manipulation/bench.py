@@ -119,15 +119,12 @@ def load_model(name: str, device: str = "cpu"):
 
 
 def weights_digest(name: str) -> Optional[str]:
-    """sha256 of the weights file behind ``name`` (the bundled default for ``doduo``, or a checkpoint path), else None."""
-    import hashlib
+    """sha256 of the weights file behind ``name`` (:func:`doduo.pretrained.weights_file`), else None."""
+    from ..eval.fingerprint import file_sha256
+    from ..pretrained import weights_file
 
-    from ..pretrained import bundled_weights
-
-    path = bundled_weights() if name == "doduo" else Path(name)
-    if not path.is_file():
-        return None
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    path = weights_file(name)
+    return file_sha256(path) if path is not None else None
 
 
 def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], episodes: int = 10, max_iters: int = 5,
