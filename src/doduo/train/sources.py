@@ -248,5 +248,5 @@ class PhotoCollection:
         if every <= 0:
             return idx, []
         order = {d: k for k, d in enumerate(sorted(set(self.designs)))}
-        held = [i for i in idx if order[self.designs[i]] % every == every - 1]
-        return [i for i in idx if i not in set(held)], held
+        is_held = [order[self.designs[i]] % every == every - 1 for i in idx]
+        return [i for i in idx if not is_held[i]], [i for i in idx if is_held[i]]
