@@ -60,7 +60,8 @@ def main() -> None:
                    "(default: %(default)s; `doduo` in the files scored while stage 2 was the default)")
     args = p.parse_args()
     val = {k: v for f in args.validation for k, v in json.loads(f.read_text()).items()}
-    logs = {name: cpu_hours(read_metrics(run.metrics)) for name, run in RUNS.items() if run.metrics.is_file()}
+    metrics = {name: read_metrics(run.metrics) for name, run in RUNS.items() if run.metrics.is_file()}
+    logs = {name: cpu_hours(m) for name, m in metrics.items()}
 
     def origin(name: str) -> tuple[int, float]:
         """(stage-3 steps, CPU hours) at which run ``name`` starts."""
@@ -96,8 +97,7 @@ def main() -> None:
     ax[0].grid(alpha=0.3)
     ax[0].legend(fontsize=8)
     k = 25
-    for name in logs:
-        m = read_metrics(RUNS[name].metrics)
+    for name, m in metrics.items():
         e, st = np.asarray(m["flow_epe"]), np.asarray(m["step"])
         keep = np.isfinite(e)
         if keep.sum() >= k:
