@@ -119,9 +119,16 @@ class DoduoModel(CorrespondenceModel):
 
     # ------------------------------------------------------------------ sparse
     def _sparse(self, out: NetOutput, p_work: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Flow [B, N, 2] (working pixels) and confidence [B, N] at working-resolution points [B, N, 2]."""
+        """Flow [B, N, 2] (working pixels) and confidence [B, N] at working-resolution points [B, N, 2].
+
+        From the 1/8 flow (equal to sampling the bilinear full-resolution flow), or from the
+        full-resolution flow when the network has a learned upsampler (``out.flow`` then set).
+        """
         q = full_to_low_coords(p_work, STRIDE)  # [B, N, 2] grid coordinates
-        f = sample(out.flow_low.float(), q, mode="bilinear", padding="border") * STRIDE  # [B, N, 2]
+        if out.flow is not None:
+            f = sample(out.flow.float(), p_work, mode="bilinear", padding="border")  # [B, N, 2]
+        else:
+            f = sample(out.flow_low.float(), q, mode="bilinear", padding="border") * STRIDE  # [B, N, 2]
         conf = sample(out.prob_max[:, None].float(), q, mode="nearest", padding="border")[..., 0]  # [B, N]
         return check_finite(f, f"{self.name}'s flow"), conf
 
@@ -144,7 +151,7 @@ class DoduoModel(CorrespondenceModel):
         Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
         :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
         """
-        if result.flow_low is None or result.confidence is None:
+        if result.flow_low is None or result.confidence is None or self._learned_upsampling:
             return super()._match_from(result, p)
         h, w = result.flow.shape[-2:]
         size = tuple(result.working_size) if result.working_size is not None else (h, w)
@@ -181,8 +188,14 @@ class DoduoModel(CorrespondenceModel):
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames_with_backward") for f in frames), p,
                                     backward=True)
 
+    @property
+    def _learned_upsampling(self) -> bool:
+        """True when the network upsamples the 1/8 flow with learned weights (the sparse path then needs the full flow)."""
+        return getattr(self.net, "upsampler", None) is not None
+
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         h, w = q01.shape[-2:]
+        up = self._learned_upsampling
         size = self.plan(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)
@@ -197,9 +210,9 @@ class DoduoModel(CorrespondenceModel):
             fs = self._encode(batch)
             if backward:
                 with self._autocast():
-                    out, back = self.net.match_states(qs.expand(n), fs, upsample=False, bidirectional=True)
+                    out, back = self.net.match_states(qs.expand(n), fs, upsample=up, bidirectional=True)
             else:
-                out = self._pair(qs.expand(n), fs, upsample=False)
+                out = self._pair(qs.expand(n), fs, upsample=up)
             f, conf = self._sparse(out, pw[None].expand(n, -1, -1))
             pred = p_dev[None] + f * scale  # [n, N, 2] input pixels of the frames
             if backward:

@@ -28,7 +28,8 @@ def model_from_file(path: PathLike, device: str = "cpu", name: Optional[str] = N
     if config.get("prior", prior_name) is not None and prior_name != "none":
         prior = build_backbone(prior_name, weights=prior_weights, pretrained=not has_prior)
     try:
-        net = DoduoNet(prior, candidate_ratio=config.get("candidate_ratio", 0.01))
+        upsampler = config.get("upsampler", "convex" if any(k.startswith("upsampler.") for k in sd) else "bilinear")
+        net = DoduoNet(prior, candidate_ratio=config.get("candidate_ratio", 0.01), upsampler=upsampler)
     except ValueError as exc:
         raise CheckpointError(f"{path}: {exc}") from None
     load_into(net, sd, path, strict_prior=has_prior)

@@ -16,6 +16,7 @@ from .encoder import CNNEncoder
 from .matching import Matching, check_ratio, match_candidates
 from .position import add_window_position
 from .transformer import FeatureTransformer
+from .upsampler import ConvexUpsampler, check_upsampler
 
 STRIDE = 8
 
@@ -84,14 +85,18 @@ class DoduoNet(nn.Module):
             for "no semantic prior" (dense softmax over all targets).
         candidate_ratio: share of target cells kept per source cell (paper: 1%).
         chunk_budget: max elements per [rows, h*w] matching chunk (bounds memory).
+        upsampler: ``"bilinear"`` (the paper's and the authors' network) or ``"convex"`` (a learned
+            convex upsampler of the 1/8 flow, :mod:`doduo.models.upsampler`, parameters ``upsampler.*``).
     """
 
-    def __init__(self, prior: Optional[nn.Module] = None, candidate_ratio: float = 0.01, chunk_budget: int = 1 << 24):
+    def __init__(self, prior: Optional[nn.Module] = None, candidate_ratio: float = 0.01, chunk_budget: int = 1 << 24,
+                 upsampler: str = "bilinear"):
         super().__init__()
         self.unimatch = FeatureNet()
         self.dino = prior
         if prior is not None:
             prior.requires_grad_(False)
+        self.upsampler = ConvexUpsampler() if check_upsampler(upsampler) == "convex" else None
         self.candidate_ratio = check_ratio(candidate_ratio)
         self.chunk_budget = chunk_budget
         self.widen_ties = True  # exact tie handling; graph export (doduo.export) turns it off
@@ -119,8 +124,12 @@ class DoduoNet(nn.Module):
     def match_features(self, f_src: torch.Tensor, f_dst: torch.Tensor, sem_src: Optional[torch.Tensor],
                        sem_dst: Optional[torch.Tensor], upsample: bool = True) -> NetOutput:
         """Cost volume, candidate mask and soft-argmax from transformer features [B, C, h, w]."""
-        return flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget, upsample,
-                                  widen_ties=self.widen_ties)
+        learned = upsample and self.upsampler is not None
+        out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
+                                 upsample and not learned, widen_ties=self.widen_ties)
+        if learned:
+            out.flow = self.upsampler(f_src, out.flow_low)  # [B, 2, H, W] pixels
+        return out
 
     def encode_image(self, image: torch.Tensor, sem: Optional[torch.Tensor] = None) -> ImageState:
         """Per-image work for normalized images [B, 3, H, W] (``sem``: precomputed tokens)."""

@@ -68,6 +68,7 @@ class ModelConfig:
     semantic_prior: bool = True  # False = the "w/o semantic prior" ablation (no candidate mask)
     candidate_ratio: float = 0.01
     init: Optional[str] = None  # optional .safetensors / checkpoint to start from
+    upsampler: str = "bilinear"  # bilinear (the paper's network) | convex (learned, beyond the paper; doduo.models.upsampler)
     prior_bf16: bool = False  # run the frozen prior under bf16 autocast when its tokens are not cached (~3x faster on CPU)
 
 
@@ -223,6 +224,9 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     r = cfg.model.candidate_ratio
     if not 0.0 < r <= 1.0:
         raise ValueError(f"model.candidate_ratio must be in (0, 1] (share of target cells kept, e.g. 0.01), got {r}")
+    from ..models.upsampler import check_upsampler
+
+    check_upsampler(cfg.model.upsampler)
     if not 0.0 <= cfg.synthetic.ratio <= 1.0:
         raise ValueError(f"synthetic.ratio must be in [0, 1], got {cfg.synthetic.ratio}")
     if not cfg.optim.lr > 0:

@@ -38,6 +38,7 @@ def model_config(cfg: TrainConfig, step: int) -> dict:
         "format": "doduo-net/1",
         "prior": cfg.model.backbone if cfg.model.semantic_prior else None,
         "candidate_ratio": cfg.model.candidate_ratio,
+        "upsampler": cfg.model.upsampler,
         "stride": 8,
         "input_multiple": 16,
         "trained_steps": int(step),

@@ -74,12 +74,14 @@ def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tup
     from ..models.doduo_net import DoduoNet
 
     backbone = backbone if backbone is not None else build_backbone(cfg.model.backbone)
-    net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio)
+    net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio,
+                   upsampler=cfg.model.upsampler)
     if cfg.model.init:
         from ..checkpoint import load_into, read_weights
 
         sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
-        load_into(net, {k: v for k, v in sd.items() if not k.startswith("dino.")}, cfg.model.init, strict_prior=False)
+        load_into(net, {k: v for k, v in sd.items() if not k.startswith("dino.")}, cfg.model.init, strict_prior=False,
+                  fresh=("upsampler.",))  # a learned upsampler added to weights trained without one starts as bilinear
     return net, backbone
 
 
