@@ -1,7 +1,7 @@
 """Table 2 ablations on this project's data at one reduced budget (issue 12, item 6).
 
-Every row trains with ``doduo train`` for the same number of steps, from the same weights, with the
-same seed, data and crop size, and is then scored with ``doduo eval benchmarks``
+Every row trains with ``doduo train run`` for the same number of steps, from the same weights, with the
+same seed, data and crop size, and is then scored with ``doduo eval flow``
 (:func:`doduo.eval.benchmarks.run_benchmarks`: ViSP Castle-simu, Middlebury Motorcycle, the stress set).
 
 Rows (each one switch away from ``paper``; see docs/training.md "Losses and the Table 2 switches"):
@@ -134,7 +134,7 @@ def train_overrides(row: Row, s: Settings) -> list[str]:
 
 
 def resolve(row: Row, s: Settings):
-    """The row's resolved :class:`doduo.train.TrainConfig` (what ``doduo train`` will run)."""
+    """The row's resolved :class:`doduo.train.TrainConfig` (what ``doduo train run`` will run)."""
     from doduo.train import load_config
 
     return load_config(ROOT / row.config, train_overrides(row, s))
@@ -159,12 +159,12 @@ def _doduo() -> list[str]:
 
 
 def train_command(row: Row, s: Settings, resume: bool = False) -> list[str]:
-    cmd = [*_doduo(), "train", row.config, *train_overrides(row, s)]
+    cmd = [*_doduo(), "train", "run", row.config, *train_overrides(row, s)]
     return cmd + (["--resume"] if resume else [])
 
 
 def eval_command(weights: Path, out: Path, quick: bool, device: str) -> list[str]:
-    return [*_doduo(), "eval", "benchmarks", "--model", str(weights), "--json", str(out), "--device", device, "--quiet",
+    return [*_doduo(), "eval", "flow", "--methods", str(weights), "--json", str(out), "--device", device, "--quiet",
             *(["--quick"] if quick else [])]
 
 
@@ -440,7 +440,7 @@ def markdown(doc: dict) -> str:
             lines.append(f"* `{name}`: switch `{r['switch']}`  \n  `{r['train_command']}`")
     any_bench = next(iter(rows.values()), {}).get("benchmark_settings", {})
     if any_bench:
-        lines += ["", f"Benchmarks: `doduo eval benchmarks{' --quick' if s['quick'] else ''}` "
+        lines += ["", f"Benchmarks: `doduo eval flow{' --quick' if s['quick'] else ''}` "
                   f"({any_bench.get('machine', '')})."]
     return "\n".join(lines) + "\n"
 

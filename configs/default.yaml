@@ -1,7 +1,7 @@
 # The project's default model: CPU training on the real videos that Debian packages ship
 # (opencv-doc samples; ViSP real image sequences, never the mbt-depth/Castle-simu benchmark).
-# Run:  doduo train-cache configs/default.yaml   (precompute DINOv2 tokens + segments, once)
-#       doduo train configs/default.yaml         (add --resume to continue)
+# Run:  doduo train cache configs/default.yaml   (precompute DINOv2 tokens + segments, once)
+#       doduo train run configs/default.yaml         (add --resume to continue)
 data:
   videos:
     - /usr/share/doc/opencv-doc/examples/data/vtest.avi

@@ -2,7 +2,7 @@
 # offline source of unlabeled imagery, mixing the paper's self-supervised losses on real video pairs
 # with supervised synthetic motion (exact flow rendered from unlabeled photos and video frames).
 # Never evaluation data: no opencv-doc / scikit-image still, nothing of Middlebury, mbt-depth or the stress set.
-# Run:  doduo train configs/default_mixed.yaml        (add --resume to continue after a stop)
+# Run:  doduo train run configs/default_mixed.yaml        (add --resume to continue after a stop)
 base: default.yaml
 data:
   videos:

@@ -2,7 +2,7 @@
 # convex upsampler of the 1/8 flow (issue 12, item 7; doduo.models.upsampler). The upsampler starts as exactly
 # the bilinear upsampling run C was trained with; everything is trained. The fixed selection rule
 # (docs/training.md, "Model selection") chooses among its snapshots and the model it started from.
-# Run:  doduo train configs/default_mixed_d.yaml   (init: the shipped file as of b0627a8; once replaced:
+# Run:  doduo train run configs/default_mixed_d.yaml   (init: the shipped file as of b0627a8; once replaced:
 #       git show b0627a8:src/doduo/weights/doduo_dinov2s14.safetensors > init.safetensors and point init there)
 base: default_mixed.yaml
 model:

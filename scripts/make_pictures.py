@@ -8,15 +8,15 @@ Pictures (fixed names):
 
 * ``flow_motorcycle.png`` — Middlebury 2014 Motorcycle (scikit-image's copy): the two images, doduo's
   flow and the ground truth, Middlebury colour wheel (:func:`doduo.viz.flow_to_color`), computed as
-  ``doduo eval benchmarks`` does (320x480 working size, errors in original pixels).
+  ``doduo eval flow`` does (320x480 working size, errors in original pixels).
 * ``track_vtest.gif`` — :func:`doduo.track.track_points` on OpenCV's ``vtest.avi`` (every 2nd frame,
   16 frames, 256-px working size, as ``doduo track``'s default): points on the walking people
   (colours) and a background grid (white), all queried in the first frame; filled discs are
   visible points, rings predicted occluded.
 * ``manipulation_plush.gif`` — one episode (seed 0) of the simulated plush task of
-  ``doduo manipulate bench`` driven by the model (current view left, goal right).
+  ``doduo eval manipulation`` driven by the model (current view left, goal right).
 * ``articulation_axes.png`` — the first three pairs (cabinet, laptop, drawer) of the rendered
-  ``doduo articulation bench`` scene (seed 0): the estimated joint (red) and the true one (green).
+  ``doduo eval articulation`` scene (seed 0): the estimated joint (red) and the true one (green).
 
 Everything is seeded and offline; the same model gives the same files. Timings are printed per
 picture.
@@ -180,9 +180,9 @@ def make_manipulation(model, path: Path, task_name: str = "plush", seed: int = 0
 def make_articulation(model, path: Path, n: int = 3, seed: int = 0) -> str:
     from doduo.articulation.estimate import articulation_from_flow
     from doduo.articulation.joints import Joint
-    from doduo.articulation.metrics import joint_errors
-    from doduo.articulation.synthetic import make_samples
-    from doduo.articulation.viz import draw_joint
+    from doduo.articulation.errors import joint_errors
+    from doduo.articulation.rendered_pairs import make_samples
+    from doduo.articulation.drawing import draw_joint
 
     columns, notes = [], []
     for s in make_samples(n, seed=seed, size=(256, 256)):  # cabinet, laptop, drawer: the benchmark's first pairs

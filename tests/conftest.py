@@ -1,4 +1,8 @@
-"""Shared fixtures: recipe weights for the official network layout, reference outputs, --runslow."""
+"""Shared fixtures: recipe weights for the official network layout, reference outputs, loaded models, --runslow.
+
+Test stand-ins (fake backbones, fixed-flow models, image pairs with a known shift) live in
+tests/fakes.py, the one place for them.
+"""
 from __future__ import annotations
 
 import json
@@ -62,6 +66,21 @@ def official_ckpt(tmp_path_factory, recipe_sd) -> Path:
     path = tmp_path_factory.mktemp("ckpt") / "doduo_official_recipe.pth"
     torch.save({"cur_step": 0, "cur_epoch": 0, "state_dict": recipe_sd, "optimizer": {}, "scheduler": {}}, path)
     return path
+
+
+@pytest.fixture(scope="session")
+def loaded_model():
+    """``loaded_model(name)``: ``doduo.load(name)`` once per session (read-only use: tests must not change it)."""
+    import doduo
+
+    cache: dict = {}
+
+    def get(name: str):
+        if name not in cache:
+            cache[name] = doduo.load(name)
+        return cache[name]
+
+    return get
 
 
 @pytest.fixture(scope="session")

@@ -93,7 +93,8 @@ def test_train_command_resolves_to_the_same_config(row):
     cmd = abl.train_command(row, s, resume=True)
     assert cmd[-1] == "--resume"
     i = cmd.index("train")
-    from_cli = load_config(ROOT / cmd[i + 1], cmd[i + 2:-1])
+    assert cmd[i + 1] == "run"
+    from_cli = load_config(ROOT / cmd[i + 2], cmd[i + 3:-1])
     assert from_cli == abl.resolve(row, s)
     assert from_cli.loss.legacy_warp is False
     shlex.split(shlex.join(cmd))  # printable

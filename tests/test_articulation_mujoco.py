@@ -1,4 +1,4 @@
-"""The articulation benchmark's MuJoCo scenes: builders, ground truth from the engine, depth on the
+"""The MuJoCo scenes of the benchmark for articulation: builders, ground truth from the engine, depth on the
 engine's geometry, the oracle flow against the rendered images, the benchmark end to end."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import torch
 
 sim = pytest.importorskip("doduo.sim", reason="mujoco is not installed (pip install mujoco; scripts/setup.sh does)")
 from doduo.articulation.objects import OBJECTS  # noqa: E402
-from doduo.articulation.synthetic import build_scene, make_samples, render_sample, true_flow, visibility  # noqa: E402
+from doduo.articulation.rendered_pairs import build_scene, make_samples, render_sample, true_flow, visibility  # noqa: E402
 from doduo.cli import main  # noqa: E402
 from doduo.conventions import warp  # noqa: E402
 from doduo.camera import depth_to_points, invert, transform  # noqa: E402
@@ -103,7 +103,7 @@ def test_oracle_flow_warps_target_onto_source(kind):
 
 def test_benchmark_end_to_end_names_the_engine_and_merges(tmp_path, capsys):
     report, md = tmp_path / "bench.json", tmp_path / "bench.md"
-    base = ["articulation", "bench", "--n", "2", "--size", "96", "--seed", "4"]
+    base = ["eval", "articulation", "--n", "2", "--size", "96", "--seed", "4"]
     assert main(base + ["--methods", "oracle", "zero", "--json", str(report), "--markdown", str(md)]) == 0
     out = json.loads(report.read_text())
     assert out["engine"]["engine"] == sim.engine_version() and out["settings"]["n"] == 2
@@ -115,7 +115,7 @@ def test_benchmark_end_to_end_names_the_engine_and_merges(tmp_path, capsys):
     assert merged["rows"]["oracle"] == out["rows"]["oracle"]
     assert "| dis |" in md.read_text() and "| oracle |" in md.read_text()
     capsys.readouterr()
-    assert main(["articulation", "bench", "--n", "3", "--size", "96", "--methods", "zero", "--merge", str(report)]) != 0
+    assert main(["eval", "articulation", "--n", "3", "--size", "96", "--methods", "zero", "--merge", str(report)]) != 0
     assert "n 2 vs 3" in capsys.readouterr().err
 
 

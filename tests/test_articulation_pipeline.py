@@ -3,31 +3,20 @@ import json
 
 import numpy as np
 import pytest
-import torch
+
+from fakes import FixedFlowModel
 
 from doduo.articulation import articulation_from_flow, articulation_from_rgbd, joint_errors
 from doduo.articulation.benchmark import format_tables, run_method, summarize
-from doduo.articulation.io import read_depth, read_mask, write_depth_png, write_sample
-from doduo.articulation.synthetic import make_samples, true_flow, visibility
-from doduo.articulation.viz import draw_joint
-from doduo.base import CorrespondenceModel, FlowResult
+from doduo.articulation.depth_files import read_depth, read_mask, write_depth_png, write_sample
+from doduo.articulation.rendered_pairs import make_samples, true_flow, visibility
+from doduo.articulation.drawing import draw_joint
 from doduo.cli import main
 
 
 @pytest.fixture(scope="module")
 def samples():
     return make_samples(3, seed=7, size=(96, 96))  # cabinet, laptop, drawer
-
-
-class TrueFlowModel(CorrespondenceModel):
-    """A correspondence model that returns a fixed flow (stands in for a network)."""
-
-    def __init__(self, flow: np.ndarray):
-        super().__init__(multiple=1)
-        self._flow = torch.from_numpy(flow).float()[None]
-
-    def predict_batch(self, src, dst, with_mask=False):
-        return FlowResult(flow=self._flow)
 
 
 def test_samples_have_exact_ground_truth(samples):
@@ -45,7 +34,7 @@ def test_samples_have_exact_ground_truth(samples):
 @pytest.mark.parametrize("auto_mask", [False, True])
 def test_true_flow_recovers_the_joint_through_rgbd_pipeline(samples, auto_mask):
     for s in samples:
-        model = TrueFlowModel(true_flow(s))
+        model = FixedFlowModel(true_flow(s))
         res = articulation_from_rgbd(model, s.src_rgb, s.src_depth, s.dst_rgb, s.dst_depth, s.intrinsics,
                                      mask=None if auto_mask else s.mask, joint="auto", stride=1)
         err = joint_errors(res.joint, s.joint)

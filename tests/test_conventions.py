@@ -29,10 +29,10 @@ def test_x_is_column_and_warp_follows_target_equals_source_plus_flow():
 
 
 def test_upsampled_flow_scales_and_grid_mapping_round_trips():
-    flow_low = torch.randn(1, 2, 4, 6)
-    up = upsample_flow(flow_low, 8)
+    flow_cells = torch.randn(1, 2, 4, 6)
+    up = upsample_flow(flow_cells, 8)
     assert up.shape == (1, 2, 32, 48)
-    torch.testing.assert_close(up.mean((2, 3)), flow_low.mean((2, 3)) * 8, atol=1e-5, rtol=1e-5)
+    torch.testing.assert_close(up.mean((2, 3)), flow_cells.mean((2, 3)) * 8, atol=1e-5, rtol=1e-5)
     p = torch.tensor([[0.0, 0.0], [3.5, 7.0], [47.0, 31.0]])
     torch.testing.assert_close(low_to_full_coords(full_to_low_coords(p)), p)
     # the centre of 1/8 cell (0, 0) is the centre of the top-left 8x8 block: pixel 3.5

@@ -62,9 +62,9 @@ def test_stress_truth_and_determinism():
 
 
 @needs_castle
-def test_cli_benchmarks_quick(tmp_path):
+def test_cli_flow_quick(tmp_path):
     out, md = tmp_path / "b.json", tmp_path / "b.md"
-    assert main(["eval", "benchmarks", "--model", "zero", "dis", "--quick", "--json", str(out), "--markdown", str(md), "--quiet"]) == 0
+    assert main(["eval", "flow", "--methods", "zero", "dis", "--quick", "--json", str(out), "--markdown", str(md), "--quiet"]) == 0
     res = json.loads(out.read_text())["models"]
     assert set(res) == {"zero", "dis"}
     for key in ("castle", "motorcycle", "stress"):
@@ -76,21 +76,21 @@ def test_cli_benchmarks_quick(tmp_path):
     assert "| dis |" in text and "AJ honest" in text and "Motorcycle EPE" in text
 
 
-def test_cli_benchmarks_append(tmp_path):
+def test_cli_flow_append(tmp_path):
     out = tmp_path / "b.json"
-    base = ["eval", "benchmarks", "--quick", "--only", "motorcycle", "--json", str(out), "--quiet"]
-    assert main(base + ["--model", "zero"]) == 0
-    assert main(base + ["--model", "dis", "--append", "--markdown", str(tmp_path / "b.md")]) == 0
+    base = ["eval", "flow", "--quick", "--only", "motorcycle", "--json", str(out), "--quiet"]
+    assert main(base + ["--methods", "zero"]) == 0
+    assert main(base + ["--methods", "dis", "--append", "--markdown", str(tmp_path / "b.md")]) == 0
     res = json.loads(out.read_text())
     assert list(res["models"]) == ["zero", "dis"]
     assert "| zero |" in (tmp_path / "b.md").read_text()
-    assert main(["eval", "benchmarks", "--quick", "--only", "stress", "--json", str(out), "--quiet", "--model", "zero", "--append"]) == 1
+    assert main(["eval", "flow", "--quick", "--only", "stress", "--json", str(out), "--quiet", "--methods", "zero", "--append"]) == 1
 
 
 @needs_castle
-def test_cli_export_castle_then_eval_tapvid(tmp_path):
+def test_cli_castle_pickle_then_eval_tapvid(tmp_path):
     pkl, out = tmp_path / "castle.pkl", tmp_path / "c.json"
-    assert main(["eval", "export-castle", str(pkl), "--points", "16", "--stride", "8"]) == 0
+    assert main(["eval", "castle-pickle", str(pkl), "--points", "16", "--stride", "8"]) == 0
     assert main(["eval", "tapvid", "--data", str(pkl), "--model", "zero", "--json", str(out), "--quiet"]) == 0
     res = json.loads(out.read_text())
     assert list(res["per_video"]) == ["castle-simu"]

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import doduo
-from doduo.export import export_model
+from doduo.deploy import export_model
 from doduo.io import normalize, to_batch
 
 
@@ -23,9 +23,9 @@ def test_torch_export_reproduces_eager_flow(tmp_path, official_ckpt, reference):
     a, b = _inputs(reference)
     with torch.no_grad():
         out = model.net(a, b)
-        flow, flow_low = prog.module()(a, b)
+        flow, flow_cells = prog.module()(a, b)
         torch.testing.assert_close(flow, out.flow, atol=1e-5, rtol=0)
-        torch.testing.assert_close(flow_low, out.flow_low, atol=1e-6, rtol=0)
+        torch.testing.assert_close(flow_cells, out.flow_cells, atol=1e-6, rtol=0)
     assert model.net.widen_ties  # restored after export
 
 

@@ -8,7 +8,7 @@ import torch
 from safetensors.torch import save_file
 
 import doduo
-from doduo.checkpoint import CheckpointError, map_official_keys
+from doduo.weights import WeightsError, map_official_keys
 
 
 def test_registry_lists_required_names():
@@ -44,16 +44,16 @@ def test_mismatched_checkpoint_names_missing_and_unexpected_keys(tmp_path, recip
     sd = dict(recipe_sd)
     sd.pop("unimatch.backbone.conv2.bias")
     sd["unimatch.extra.weight"] = torch.zeros(1)
-    with pytest.raises(CheckpointError, match=r"missing \['unimatch.backbone.conv2.bias'\].*unexpected \['unimatch.extra.weight'\]"):
+    with pytest.raises(WeightsError, match=r"missing \['unimatch.backbone.conv2.bias'\].*unexpected \['unimatch.extra.weight'\]"):
         doduo.load(str(_official(tmp_path, sd)))
-    with pytest.raises(CheckpointError, match="not a Doduo checkpoint"):
+    with pytest.raises(WeightsError, match="not a Doduo checkpoint"):
         map_official_keys({"encoder.conv.weight": torch.zeros(1)})
 
 
 def test_corrupt_and_pickled_code_files_are_refused(tmp_path):
     bad = tmp_path / "corrupt.pth"
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(CheckpointError, match="cannot read"):
+    with pytest.raises(WeightsError, match="cannot read"):
         doduo.load(str(bad))
 
     class Evil:
@@ -63,11 +63,11 @@ def test_corrupt_and_pickled_code_files_are_refused(tmp_path):
     evil = tmp_path / "evil.pth"
     with open(evil, "wb") as f:
         pickle.dump({"state_dict": Evil()}, f)
-    with pytest.raises(CheckpointError, match="weights_only=True"):
+    with pytest.raises(WeightsError, match="weights_only=True"):
         doduo.load(str(evil))
     st = tmp_path / "bad.safetensors"
     st.write_bytes(b"\x00" * 20)
-    with pytest.raises(CheckpointError, match="safetensors"):
+    with pytest.raises(WeightsError, match="safetensors"):
         doduo.load(str(st))
 
 

@@ -110,21 +110,21 @@ def test_objective_switches():
     b, h, w = 1, 16, 16
     src, dst = torch.randn(b, 3, h, w), torch.randn(b, 3, h, w)
     flow = torch.randn(b, 2, h, w, requires_grad=True)
-    flow_low = torch.randn(b, 2, 2, 2, requires_grad=True)
+    flow_cells = torch.randn(b, 2, 2, 2, requires_grad=True)
     corr = torch.randn(b, 2, 2)
     sem = torch.randn(b, 4, 2, 2), torch.randn(b, 4, 2, 2)
     segs = torch.ones(b, 2, h, w)
-    full = compute_losses(LossConfig(), src, dst, flow, flow_low, corr, segs, *sem)
+    full = compute_losses(LossConfig(), src, dst, flow, flow_cells, corr, segs, *sem)
     expect = full["photometric"] + full["featuremetric"] + full["distance_consistency"]
     assert torch.allclose(full["loss"], expect)
-    smooth = compute_losses(LossConfig(distance=0, smoothness=1), src, dst, flow, flow_low, corr, segs, *sem)
+    smooth = compute_losses(LossConfig(distance=0, smoothness=1), src, dst, flow, flow_cells, corr, segs, *sem)
     assert torch.allclose(smooth["loss"], full["photometric"] + full["featuremetric"] + full["smoothness"])
-    nophoto = compute_losses(LossConfig(photometric=0), src, dst, flow, flow_low, corr, segs, *sem)
+    nophoto = compute_losses(LossConfig(photometric=0), src, dst, flow, flow_cells, corr, segs, *sem)
     assert torch.allclose(nophoto["loss"], full["featuremetric"] + full["distance_consistency"])
     regions, union = visible_region(LossConfig(visible="none"), corr, None, flow)
     assert union.all() and regions.shape == (b, 1, h, w)
     full["loss"].backward()
-    assert flow.grad.abs().sum() > 0 and flow_low.grad.abs().sum() > 0
+    assert flow.grad.abs().sum() > 0 and flow_cells.grad.abs().sum() > 0
     with pytest.raises(ValueError, match="backward flow"):
         visible_region(LossConfig(visible="cycle"), corr, segs, flow)
 

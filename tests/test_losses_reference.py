@@ -39,7 +39,7 @@ def test_losses_match_reference(case, recipe_net, reference):
         out = recipe_net(src, dst)
     h, w = src.shape[-2:]
     segs = one_hot_segments(torch.from_numpy(quadrant_ids(h, w))[None], 4)  # [1, 4, H, W]
-    terms = compute_losses(LossConfig(top_k=2), src, dst, out.flow, out.flow_low, out.corr_max, segs,
+    terms = compute_losses(LossConfig(top_k=2), src, dst, out.flow, out.flow_cells, out.corr_max, segs,
                            out.sem_src, out.sem_dst)
     for name in TERMS:
         want = float(reference[f"{case}_loss_{name}"])

@@ -107,7 +107,7 @@ def test_benchmark_runs_one_episode_per_task():
 
 def test_cli_bench_writes_json_gif_and_mp4(tmp_path, capsys):
     out = tmp_path / "m.json"
-    rc = main(["manipulate", "bench", "--task", "peg", "--episodes", "1", "--models", "oracle", "--size", "64",
+    rc = main(["eval", "manipulation", "--task", "peg", "--episodes", "1", "--methods", "oracle", "--size", "64",
                "--max-iters", "2", "--json", str(out), "--gif-dir", str(tmp_path / "roll"), "--quiet"])
     assert rc == 0
     rep = json.loads(out.read_text())
@@ -121,7 +121,7 @@ def test_cli_bench_writes_json_gif_and_mp4(tmp_path, capsys):
         assert c.streams.video[0].codec_context.name == "h264" and sum(1 for _ in c.decode(video=0)) > 10
     captured = capsys.readouterr().out
     assert "| oracle | 1/1 |" in captured and "MuJoCo" in captured
-    assert main(["manipulate", "bench", "--task", "towel", "--models", "oracle"]) == 1
+    assert main(["eval", "manipulation", "--task", "towel", "--methods", "oracle"]) == 1
 
 
 @pytest.mark.slow

@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
-from doduo.base import CorrespondenceModel, FlowResult
+from fakes import FixedFlowModel
+
 from doduo.manipulation import CorrespondencePolicy, PolicyConfig, SelectionConfig
 from doduo.manipulation.geometry import depth_at, lift
 from doduo.camera import project
@@ -37,21 +37,6 @@ def test_depth_at_uses_nearest_valid_pixel():
     assert depth_at(depth, (4, 5), window=2, mask=mask) == pytest.approx(0.5)
 
 
-class ShiftModel(CorrespondenceModel):
-    """Every pixel moves by a fixed (dx, dy)."""
-
-    name = "shift"
-
-    def __init__(self, dx: float, dy: float):
-        super().__init__(multiple=1)
-        self.d = (dx, dy)
-
-    def predict_batch(self, src, dst, with_mask=False):
-        b, _, h, w = src.shape
-        flow = torch.tensor(self.d, dtype=torch.float32).view(1, 2, 1, 1).expand(b, 2, h, w).clone()
-        return FlowResult(flow=flow)
-
-
 def test_policy_action_on_a_fronto_parallel_plane():
     """A plane at 0.8 m translated by (6, -4) px: the 3D action is that translation at that depth."""
     h, w = 48, 64
@@ -59,7 +44,7 @@ def test_policy_action_on_a_fronto_parallel_plane():
     mask = np.zeros((h, w), bool)
     mask[10:30, 10:40] = True
     rgb = np.zeros((h, w, 3), np.uint8)
-    policy = CorrespondencePolicy(ShiftModel(6.0, -4.0), PolicyConfig(confidence="none", selection=SelectionConfig(erode=0)))
+    policy = CorrespondencePolicy(FixedFlowModel((6.0, -4.0)), PolicyConfig(confidence="none", selection=SelectionConfig(erode=0)))
     a = policy.act(rgb, depth, rgb, K, object_mask=mask)
     assert a.valid and not a.done
     assert mask[int(a.pick_px[1]), int(a.pick_px[0])]
@@ -73,7 +58,7 @@ def test_policy_uses_goal_depth_for_the_place_point():
     depth = np.full((h, w), 0.8, np.float32)
     goal_depth = np.full((h, w), 0.75, np.float32)
     rgb = np.zeros((h, w, 3), np.uint8)
-    policy = CorrespondencePolicy(ShiftModel(3.0, 0.0), PolicyConfig(confidence="none"))
+    policy = CorrespondencePolicy(FixedFlowModel((3.0, 0.0)), PolicyConfig(confidence="none"))
     a = policy.act(rgb, depth, rgb, (50.0, 50.0, 15.5, 15.5), goal_depth=goal_depth)
     assert a.pick_xyz[2] == pytest.approx(0.8) and a.place_xyz[2] == pytest.approx(0.75)
 
@@ -82,18 +67,14 @@ def test_policy_stops_when_nothing_moves():
     h, w = 32, 32
     depth = np.full((h, w), 0.8, np.float32)
     rgb = np.zeros((h, w, 3), np.uint8)
-    a = CorrespondencePolicy(ShiftModel(0.5, 0.5), PolicyConfig(stop_px=2.0)).act(rgb, depth, rgb, K)
+    a = CorrespondencePolicy(FixedFlowModel((0.5, 0.5)), PolicyConfig(stop_px=2.0)).act(rgb, depth, rgb, K)
     assert a.done and a.displacement_px == pytest.approx(np.hypot(0.5, 0.5), abs=1e-5)
 
 
 def test_cycle_confidence_of_a_consistent_model_is_one():
     rgb = np.zeros((16, 16, 3), np.uint8)
 
-    class Zero(ShiftModel):
-        def __init__(self):
-            super().__init__(0.0, 0.0)
-
-    flow, conf = CorrespondencePolicy(Zero(), PolicyConfig(confidence="cycle")).correspondence(rgb, rgb)
+    flow, conf = CorrespondencePolicy(FixedFlowModel((0.0, 0.0)), PolicyConfig(confidence="cycle")).correspondence(rgb, rgb)
     assert flow.shape == (16, 16, 2) and np.allclose(conf, 1.0)
     with pytest.raises(ValueError, match="confidence"):
-        CorrespondencePolicy(Zero(), PolicyConfig(confidence="model")).correspondence(rgb, rgb)
+        CorrespondencePolicy(FixedFlowModel((0.0, 0.0)), PolicyConfig(confidence="model")).correspondence(rgb, rgb)

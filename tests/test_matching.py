@@ -34,12 +34,12 @@ def test_sparse_matching_equals_dense_reference(budget):
     m = match_candidates(f0, f1, grid, s0, s1, ratio=0.05, budget=budget)
     mask = candidate_mask(s0, s1, 0.05)
     flow_ref, cost_ref = match_dense_reference(f0, f1, grid, mask)
-    torch.testing.assert_close(m.flow_low, flow_ref, atol=1e-5, rtol=0)
+    torch.testing.assert_close(m.flow, flow_ref, atol=1e-5, rtol=0)
     torch.testing.assert_close(m.corr_max, cost_ref.amax(-1), atol=1e-5, rtol=0)
     assert torch.equal(dense_mask_from(m, h * w), mask)
     # no prior: dense softmax over all targets
     m0 = match_candidates(f0, f1, grid, None, None, budget=budget)
-    torch.testing.assert_close(m0.flow_low, match_dense_reference(f0, f1, grid, None)[0], atol=1e-5, rtol=0)
+    torch.testing.assert_close(m0.flow, match_dense_reference(f0, f1, grid, None)[0], atol=1e-5, rtol=0)
 
 
 def _patch_features(img: np.ndarray, scale: float = 20.0) -> torch.Tensor:
@@ -59,6 +59,6 @@ def test_known_integer_shift_recovered_with_identical_features(shift):
     h, w = 32, 40
     for sem in (None, (f0, f1)):
         m = match_candidates(f0, f1, _grid(h, w), *(sem or (None, None)), ratio=0.01)
-        flow = m.flow_low[0].view(h, w, 2)[4:-4, 5:-5]  # interior, away from the wrapped border
+        flow = m.flow[0].view(h, w, 2)[4:-4, 5:-5]  # interior, away from the wrapped border
         err = (flow - torch.tensor([dx, dy], dtype=torch.float32)).abs()
         assert float(err.median()) < 0.01 and float((err < 0.25).float().mean()) > 0.95

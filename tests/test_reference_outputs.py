@@ -28,7 +28,7 @@ def test_flow_and_mask_match_official(official_model, reference, case):
     assert flow.shape == reference[f"{case}_flow"].shape
     # README of the reference: the authors' own code moves by up to 8.4e-4 (1/8 grid) and 6e-3 px (full) under
     # float32 input normalization; a faithful implementation agrees within 1e-3 and 1e-2.
-    assert np.abs(res.flow_low[0].numpy() / 8 - reference[f"{case}_flow_low"]).max() < 1e-3
+    assert np.abs(res.coarse_flow[0].numpy() / 8 - reference[f"{case}_flow_low"]).max() < 1e-3
     assert np.abs(flow - reference[f"{case}_flow"]).max() < 1e-2
     assert np.array_equal(res.candidate_mask[0].numpy(), _mask(reference, case))
 

@@ -120,8 +120,8 @@ def test_unavailable_device_is_a_usage_error(pair, capsys):
 ])
 def test_bad_training_configs_are_one_line(tmp_path, text, override, expect, capsys):
     (tmp_path / "c.yaml").write_text(text)
-    rc, _, err = run_cli(["train", str(tmp_path / "c.yaml"), f"out_dir={tmp_path / 'run'}", *override], capsys)
-    assert rc == 1 and expect in one_line_error(err, "train")
+    rc, _, err = run_cli(["train", "run", str(tmp_path / "c.yaml"), f"out_dir={tmp_path / 'run'}", *override], capsys)
+    assert rc == 1 and expect in one_line_error(err, "train run")
     assert not (tmp_path / "run").exists()
 
 

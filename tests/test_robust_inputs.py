@@ -18,10 +18,10 @@ from PIL import Image, ImageOps
 from skimage import data
 
 import doduo
-from doduo.base import DEFAULT_MAX_PIXELS, PixelBudgetWarning
-from doduo.checkpoint import CheckpointError
+from doduo.interface import DEFAULT_MAX_PIXELS, PixelBudgetWarning
 from doduo.io import ImageInputError, read_image, to_batch
 from doduo.models.matching import candidate_mask, min_grid_cells
+from doduo.weights import WeightsError
 from conftest import recipe_state_dict
 
 
@@ -103,7 +103,7 @@ def test_exif_orientation_is_applied(tmp_path):
 
 
 def test_articulation_mask_keeps_the_stored_layout(tmp_path):
-    from doduo.articulation.io import read_mask
+    from doduo.articulation.depth_files import read_mask
 
     mask = np.zeros((40, 64), np.uint8)
     mask[:8, :8] = 255
@@ -182,7 +182,7 @@ def test_non_finite_weights_and_outputs_are_errors(tmp_path, recipe_sd, pair):
     bad[key] = bad[key].clone()
     bad[key].view(-1)[0] = float("nan")
     torch.save({"state_dict": bad}, tmp_path / "nan.pth")
-    with pytest.raises(CheckpointError, match="NaN or infinite"):
+    with pytest.raises(WeightsError, match="NaN or infinite"):
         doduo.load(str(tmp_path / "nan.pth"))
     torch.save({"state_dict": recipe_sd}, tmp_path / "ok.pth")
     m = doduo.load(str(tmp_path / "ok.pth"))
@@ -198,7 +198,7 @@ def test_non_finite_weights_and_outputs_are_errors(tmp_path, recipe_sd, pair):
 def test_candidate_ratio_is_validated_at_load(tmp_path, recipe_sd, ratio):
     torch.save({"state_dict": recipe_sd}, tmp_path / "r.pth")
     (tmp_path / "r.pth.json").write_text(json.dumps({"candidate_ratio": ratio}))
-    with pytest.raises(CheckpointError, match=r"candidate_ratio must be in \(0, 1\]"):
+    with pytest.raises(WeightsError, match=r"candidate_ratio must be in \(0, 1\]"):
         doduo.load(str(tmp_path / "r.pth"))
 
 

@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 import torch
 
-from doduo.checkpoint import CheckpointError
 from doduo.models.doduo_net import DoduoNet
 from doduo.train import Trainer, load_config
-from doduo.train.export import export_run
+from doduo.train.release import release_run
+from doduo.train.resume_state import ResumeStateError
 from doduo.train.run_folder import RunFolderError
+from doduo.weights import WeightsError
 from fakes import TinyBackbone
 
 TESTS = Path(__file__).parent
@@ -86,12 +87,12 @@ def test_emptied_checkpoint_is_not_exported(tmp_path, video):
     _train(video, run)
     ckpt = torch.load(run / "last.pt", weights_only=True)
     torch.save({**ckpt, "model": {}}, run / "last.pt")
-    with pytest.raises(CheckpointError, match="does not fit the Doduo network: missing"):
-        export_run(run, tmp_path / "out.safetensors", net=DoduoNet(TinyBackbone(), candidate_ratio=0.25))
+    with pytest.raises(WeightsError, match="does not fit the Doduo network: missing"):
+        release_run(run, tmp_path / "out.safetensors", net=DoduoNet(TinyBackbone(), candidate_ratio=0.25))
     assert not (tmp_path / "out.safetensors").exists() and not (tmp_path / "out.json").exists()
     (run / "last.pt").write_bytes(b"\x80\x02garbage")
-    with pytest.raises(CheckpointError, match="cannot read the training checkpoint"):
-        export_run(run, tmp_path / "out.safetensors", net=DoduoNet(TinyBackbone(), candidate_ratio=0.25))
+    with pytest.raises(ResumeStateError, match="cannot read the training checkpoint"):
+        release_run(run, tmp_path / "out.safetensors", net=DoduoNet(TinyBackbone(), candidate_ratio=0.25))
 
 
 KILLER = r'''

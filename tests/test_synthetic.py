@@ -13,7 +13,7 @@ import torch
 from doduo.conventions import warp
 from doduo.train.config import DataConfig, SyntheticConfig, load_config
 from doduo.train.losses import flow_loss
-from doduo.train.sources import PhotoCollection
+from doduo.train.media import PhotoCollection
 from doduo.train.synthetic import MotionRanges, flow_at_cells, render_pair
 from doduo.train.synthetic_data import MixedDataset, SyntheticDataset, pair_to_item, validation_pairs
 

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 import skimage.data
 
-from doduo.base import CorrespondenceModel, MatchResult
+from fakes import ReadAheadDIS
+
+from doduo.interface import CorrespondenceModel, MatchResult
 from doduo.baselines.opencv_flow import DISFlow
 from doduo.baselines.simple import ZeroFlow
 from doduo.cli import main
@@ -161,27 +163,9 @@ def test_cli_errors(tmp_path, capsys):
     assert "not found" in capsys.readouterr().err
 
 
-class _BatchedDIS(DISFlow):
-    """DIS with a match_frames that reads frames ahead in batches of 3 (like Doduo's frame batching)."""
-
-    def __init__(self):
-        super().__init__()
-        self.batches = 0
-
-    def match_frames(self, query, frames, points):
-        frames = iter(frames)
-        while True:
-            batch = [f for _, f in zip(range(3), frames)]
-            if not batch:
-                return
-            self.batches += 1
-            for f in batch:
-                yield self.match(query, f, points)
-
-
 def test_match_frames_with_read_ahead_gives_same_results():
     video = prepare_video("v", translating_video(t=5), "first", (128, 128))
-    model = _BatchedDIS()
+    model = ReadAheadDIS()
     a = evaluate_video(model, video, ProtocolConfig())
     b = evaluate_video(DISFlow(), video, ProtocolConfig())
     assert model.batches > 0
@@ -220,7 +204,7 @@ def test_shards_cover_the_videos_and_merge_in_run_order():
 
 
 def test_world_from_env():
-    from doduo.eval.distributed import device_for, world_from_env
+    from doduo.distributed import device_for, world_from_env
 
     assert not world_from_env({}).distributed
     w = world_from_env({"RANK": "3", "WORLD_SIZE": "4", "LOCAL_RANK": "1"})

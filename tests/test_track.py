@@ -7,6 +7,8 @@ import pytest
 import skimage.data
 from PIL import Image
 
+from fakes import ReadAheadDIS
+
 from doduo.baselines.opencv_flow import DISFlow
 from doduo.cli import main
 from doduo.track import grid_points, load_points, read_frame, track_video
@@ -76,15 +78,9 @@ def test_cli_track_errors(tmp_path, capsys):
 
 
 def test_read_ahead_match_frames_keeps_frame_order(video):
-    class Batched(DISFlow):
-        def match_frames(self, query, frames, points):
-            frames = iter(frames)
-            while batch := [f for _, f in zip(range(3), frames)]:
-                yield from (self.match(query, f, points) for f in batch)
-
     pts = np.array([[40.0, 40.0], [80.0, 50.0]])
     seen = []
-    a = track_video(Batched(), video, 2, pts, progress=False, on_frame=lambda i, f, p, v: seen.append(i))
+    a = track_video(ReadAheadDIS(), video, 2, pts, progress=False, on_frame=lambda i, f, p, v: seen.append(i))
     b = track_video(DISFlow(), video, 2, pts, progress=False)
     assert seen == list(range(T))
     np.testing.assert_allclose(a.tracks, b.tracks)

@@ -7,26 +7,14 @@ import cv2
 import numpy as np
 import pytest
 import torch
-from torch import nn
 
-from doduo.backbones.base import SemanticBackbone
+from fakes import TinyBackbone
+
 from doduo.models.doduo_net import DoduoNet
 from doduo.train import Trainer, load_config
-from doduo.train.sources import VideoClip
+from doduo.train.media import VideoClip
 
 CONFIGS = sorted((Path(__file__).parents[1] / "configs" / "ablations").glob("*.yaml"))
-
-
-class TinyBackbone(SemanticBackbone):
-    name, embed_dim, patch_size = "tiny", 8, 8
-
-    def __init__(self):
-        super().__init__()
-        self.proj = nn.Conv2d(3, 8, 8, 8)
-        self.freeze()
-
-    def forward_grid(self, x, grid):
-        return nn.functional.adaptive_avg_pool2d(self.proj(x), grid).flatten(2).transpose(1, 2)
 
 
 @pytest.fixture(scope="module")

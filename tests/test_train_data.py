@@ -12,7 +12,7 @@ from PIL import Image
 from doduo.train.config import DataConfig
 from doduo.train.data import PairDataset, PositionSampler, offsets_for, one_hot_segments, quadrant_ids
 from doduo.train.segment import FeatureSegmenter, kmeans_cosine, write_ids_png
-from doduo.train.sources import FrameFolderClip, VideoClip, discover_clips
+from doduo.train.media import FrameFolderClip, VideoClip, discover_clips
 
 
 def _frame(i: int, h: int = 48, w: int = 64) -> np.ndarray:
@@ -115,7 +115,7 @@ def test_png_segments_ids_over_32_dropped(vos):
     assert segs[0, :, :8].sum() == 0  # id 40 dropped
     assert segs[0, 1, 8:, 32:].all() and segs[0, 0, 8:, :32].all()
     bad = DataConfig(**{**cfg.__dict__, "seg_dir": str(vos / "nowhere")})
-    with pytest.raises(FileNotFoundError, match="train-cache"):
+    with pytest.raises(FileNotFoundError, match="train cache"):
         PairDataset(discover_clips(frame_dirs=[str(vos)]), bad, seed=0)[0]
 
 

@@ -8,15 +8,15 @@ import torch
 import doduo
 from doduo.models.doduo_net import DoduoNet
 from doduo.train.config import load_config
-from doduo.train.export import export_weights
-from doduo.train.metrics import MetricsLog, plot_losses, read_metrics
+from doduo.train.release import save_trained_weights
+from doduo.train.run_log import MetricsLog, plot_losses, read_metrics
 
 
 def test_export_roundtrip(tmp_path):
     torch.manual_seed(0)
     net = DoduoNet(None).eval()
     cfg = load_config(None, ["model.semantic_prior=false", "data.crop_size=[32,48]"])
-    path = export_weights(net, cfg, 123, tmp_path / "m.safetensors")
+    path = save_trained_weights(net, cfg, 123, tmp_path / "m.safetensors")
     side = json.loads(path.with_suffix(".json").read_text())
     assert side["prior"] is None and side["candidate_ratio"] == 0.01 and side["trained_steps"] == 123
     assert side["train_config"]["model"]["semantic_prior"] is False

@@ -97,16 +97,16 @@ def test_cuda_network_matches_cpu():
 def test_export_a_snapshot_with_the_steps_before_it(data, tmp_path):
     from safetensors.torch import load_file
 
-    from doduo.checkpoint import read_weights
-    from doduo.train.export import export_run
+    from doduo.train.release import release_run
+    from doduo.weights import read_weights
 
     run = data / "cpu"
     if not (run / "snapshots" / "step_000003.safetensors").is_file():
         _run(data, "cpu", "cpu", "bf16")
     out = tmp_path / "exported.safetensors"
     net = DoduoNet(TinyBackbone(), candidate_ratio=0.25)
-    export_run(run, out, snapshot=run / "snapshots" / "step_000003.safetensors", steps_before=100, net=net)
-    sd, config = read_weights(out)
-    assert config["trained_steps"] == 3 and config["trained_steps_total"] == 103
+    release_run(run, out, snapshot=run / "snapshots" / "step_000003.safetensors", steps_before=100, net=net)
+    sd, meta = read_weights(out)
+    assert meta.trained_steps == 3 and meta.trained_steps_total == 103
     snap = load_file(run / "snapshots" / "step_000003.safetensors")
     assert all(torch.equal(v, snap[k]) for k, v in load_file(out).items())

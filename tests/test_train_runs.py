@@ -35,7 +35,7 @@ torch.manual_seed(cfg.seed)
 net = DoduoNet(bb, candidate_ratio=cfg.model.candidate_ratio)
 trainer = Trainer(cfg, net=net, backbone=bb)
 trainer.run(resume=sys.argv[2] == "resume")
-if trainer.info.world > 1:
+if trainer.info.size > 1:
     torch.save({k: v for k, v in net.state_dict().items()}, f"{cfg.out_dir}.rank{trainer.info.rank}.pt")
 '''
 

@@ -10,23 +10,23 @@ from doduo.models.upsampler import ConvexUpsampler, bilinear_logits, convex_upsa
 
 def test_initial_weights_reproduce_bilinear_upsampling():
     torch.manual_seed(0)
-    flow_low = torch.randn(2, 2, 5, 7) * 3  # [B, 2, h, w] cells, borders included
+    flow_cells = torch.randn(2, 2, 5, 7) * 3  # [B, 2, h, w] cells, borders included
     up = ConvexUpsampler(channels=16)
-    out = up(torch.randn(2, 16, 5, 7), flow_low)
-    ref = upsample_flow(flow_low, 8)
+    out = up(torch.randn(2, 16, 5, 7), flow_cells)
+    ref = upsample_flow(flow_cells, 8)
     assert out.shape == (2, 2, 40, 56)
     assert torch.allclose(out, ref, atol=1e-5), float((out - ref).abs().max())
 
 
 def test_convex_weights_select_taps():
     """A one-hot tap choice copies that neighbour's flow to every sub-pixel (layout of bilinear_logits)."""
-    flow_low = torch.arange(2 * 3 * 3, dtype=torch.float32).view(1, 2, 3, 3)
+    flow_cells = torch.arange(2 * 3 * 3, dtype=torch.float32).view(1, 2, 3, 3)
     logits = torch.full((1, 9 * 4, 3, 3), -50.0)
     k = 3 * 0 + 2  # tap (ky=0, kx=2): the neighbour up-right, offsets (-1, +1)
     logits[:, k * 4:(k + 1) * 4] = 0.0
-    out = convex_upsample(flow_low, logits, factor=2)  # [1, 2, 6, 6]
+    out = convex_upsample(flow_cells, logits, factor=2)  # [1, 2, 6, 6]
     # the centre cell (1, 1) takes cell (0, 2)'s flow, times the factor
-    assert torch.allclose(out[0, :, 2:4, 2:4], 2 * flow_low[0, :, 0, 2, None, None].expand(2, 2, 2))
+    assert torch.allclose(out[0, :, 2:4, 2:4], 2 * flow_cells[0, :, 0, 2, None, None].expand(2, 2, 2))
     assert bilinear_logits(8).shape == (576,)
 
 

@@ -20,7 +20,8 @@ from PIL import Image
 
 import doduo
 from doduo.viewer import build_session, make_server, serve_in_thread, write_static
-from test_viewer_support import image_pair, tiny_model
+from fakes import tiny_model
+from test_viewer_support import image_pair
 
 pytestmark = pytest.mark.browser
 

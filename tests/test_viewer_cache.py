@@ -12,7 +12,8 @@ import doduo
 from doduo.viewer import build_session, inspect_pair, render_static
 from doduo.viewer.layers import fb_error_map
 from doduo.viewer.payload import pack, pack_candidates, unpack
-from test_viewer_support import image_pair, tiny_model
+from fakes import tiny_model
+from test_viewer_support import image_pair
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,8 @@ import pytest
 
 from doduo.viewer import build_session, make_server, serve_in_thread
 from doduo.viewer import server as server_module
-from test_viewer_support import image_pair, tiny_model
+from fakes import tiny_model
+from test_viewer_support import image_pair
 
 
 @pytest.fixture(scope="module")

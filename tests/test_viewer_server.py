@@ -12,7 +12,8 @@ from PIL import Image
 
 from doduo.viewer import build_session, make_server, serve_in_thread
 from doduo.viewer.server import MAX_BODY
-from test_viewer_support import image_pair, tiny_model
+from fakes import tiny_model
+from test_viewer_support import image_pair
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ cd "$(dirname "$0")/../.."
 export OMP_NUM_THREADS=1
 PATH=.venv/bin:$PATH
 D=benchmarks/articulation
-B="doduo articulation bench --n 30 --seed 0 --threads 1"
+B="doduo eval articulation --n 30 --seed 0 --threads 1"
 # the baselines and the oracle, then the doduo row merged into the same report (the 30 pairs depend only on the seed)
 $B --methods oracle zero dis dinov2-softargmax --progress --json $D/bench.json --markdown $D/bench.md
 # re-run this line alone to re-measure the default doduo weights (replaces the doduo row of bench.json / bench.md)

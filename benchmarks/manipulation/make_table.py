@@ -1,6 +1,6 @@
-"""Merge ``doduo manipulate bench`` JSON reports into one Markdown results file (the docs table).
+"""Merge ``doduo eval manipulation`` JSON reports into one Markdown results file (the docs table).
 
-Later reports replace earlier ones model by model, so a re-run of one model (``--models doduo``) is
+Later reports replace earlier ones model by model, so a re-run of one model (``--methods doduo``) is
 merged into the full table; every report must use the same episodes (seed, count, image size, budget).
 
     python benchmarks/manipulation/make_table.py benchmarks/manipulation/manipulation.json \\

@@ -5,6 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 OUT=benchmarks/manipulation
 export OMP_NUM_THREADS=1
-nice -n 19 .venv/bin/doduo manipulate bench --task all --episodes 10 --models doduo \
+nice -n 19 .venv/bin/doduo eval manipulation --task all --episodes 10 --methods doduo \
     --json "$OUT/manipulation_doduo.json" > "$OUT/manipulation_doduo.log" 2>&1
 .venv/bin/python "$OUT/make_table.py" "$OUT/manipulation.json" "$OUT/manipulation_doduo.json" --out "$OUT/results.md"

@@ -1,5 +1,5 @@
 """Quality vs training compute of the default model's stage 3: the selection score of every scored
-weights file (a `doduo train-validate --json` file) against stage-3 steps and CPU hours, and the
+weights file (a `doduo train validate --json` file) against stage-3 steps and CPU hours, and the
 training synthetic EPE of every run. Runs branch from each other (B from A's step 1500, C from B's
 final weights); steps and hours are counted along the branch that led to each file.
 
@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from doduo.train.metrics import read_metrics  # noqa: E402
+from doduo.train.run_log import read_metrics  # noqa: E402
 
 HERE = Path(__file__).parent
 
@@ -54,7 +54,7 @@ def cpu_hours(m: dict) -> tuple[np.ndarray, np.ndarray]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("validation", type=Path, nargs="+", help="`doduo train-validate --json` outputs")
+    p.add_argument("validation", type=Path, nargs="+", help="`doduo train validate --json` outputs")
     p.add_argument("-o", "--out", type=Path, required=True, help="PNG to write")
     p.add_argument("--origin", default=STAGE2, help="the scored name that stands for stage 2, where run A starts "
                    "(default: %(default)s; `doduo` in the files scored while stage 2 was the default)")

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .base import CorrespondenceModel, FlowResult, MatchResult
-from .registry import DEFAULT_MODEL, list_models
+from .interface import CorrespondenceModel, FlowResult, MatchResult
+from .registry import DEFAULT_MODEL, UnknownNameError, list_models
 
 
 def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> CorrespondenceModel:
@@ -18,15 +18,15 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
     Args:
         name_or_path: a name from :func:`list_models` (None = the default model), or a path to an
             official checkpoint (torch file with ``state_dict``), a bare state dict, or a
-            ``.safetensors`` file exported by ``doduo train``.
+            ``.safetensors`` file written by ``doduo train`` (see :mod:`doduo.weights`).
         device: torch device string.
         **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=True``, ``max_side=512``,
-            ``max_pixels=N`` (the pixel budget, default :data:`doduo.base.DEFAULT_MAX_PIXELS`: larger
-            inputs are downscaled with a :class:`doduo.base.PixelBudgetWarning`; None lifts it).
+            ``max_pixels=N`` (the pixel budget, default :data:`doduo.interface.DEFAULT_MAX_PIXELS`: larger
+            inputs are downscaled with a :class:`doduo.interface.PixelBudgetWarning`; None lifts it).
     """
     from .loading import load_model
 
     return load_model(name_or_path, device=device, **options)
 
 
-__all__ = ["load", "list_models", "DEFAULT_MODEL", "CorrespondenceModel", "FlowResult", "MatchResult", "__version__"]
+__all__ = ["load", "list_models", "DEFAULT_MODEL", "UnknownNameError", "CorrespondenceModel", "FlowResult", "MatchResult", "__version__"]

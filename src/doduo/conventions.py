@@ -87,10 +87,10 @@ def warp_blocks(image: torch.Tensor, flow: torch.Tensor, rows: int, legacy: bool
         yield r, F.grid_sample(image, grid, mode=mode, padding_mode="zeros", align_corners=False)
 
 
-def upsample_flow(flow_low: torch.Tensor, factor: int = 8) -> torch.Tensor:
-    """Bilinear x``factor`` upsampling of a flow [B, 2, h, w] in grid pixels -> [B, 2, h*f, w*f] in pixels."""
-    h, w = flow_low.shape[-2:]
-    return F.interpolate(flow_low, size=(h * factor, w * factor), mode="bilinear", align_corners=False) * factor
+def upsample_flow(flow_cells: torch.Tensor, factor: int = 8) -> torch.Tensor:
+    """Bilinear x``factor`` upsampling of a flow [B, 2, h, w] in grid cells -> [B, 2, h*f, w*f] in pixels."""
+    h, w = flow_cells.shape[-2:]
+    return F.interpolate(flow_cells, size=(h * factor, w * factor), mode="bilinear", align_corners=False) * factor
 
 
 def low_to_full_coords(points_low: torch.Tensor, factor: int = 8) -> torch.Tensor:

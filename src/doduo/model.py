@@ -1,8 +1,8 @@
 """`DoduoModel`: the user-facing wrapper around a flow network (resolution policy, sparse and video paths).
 
-The wrapped network implements ``encode_image(x_norm) -> ImageState`` and
-``match_states(a, b, upsample) -> NetOutput`` (:class:`doduo.models.doduo_net.DoduoNet`, or
-:class:`doduo.models.semantic_flow.SemanticFlowNet` for the DINO/DINOv2 soft-argmax baselines).
+The wrapped network implements :class:`doduo.models.network.FlowNetwork`
+(:class:`doduo.models.doduo_net.DoduoNet`, or :class:`doduo.models.semantic_flow.SemanticFlowNet`
+for the DINO/DINOv2 soft-argmax baselines); it is registered as the submodule ``net``.
 """
 from __future__ import annotations
 
@@ -10,39 +10,42 @@ import contextlib
 from typing import Iterable, Iterator, Optional, Sequence
 
 import torch
-from torch import nn
 
-from .base import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, single_pair
-from .conventions import full_to_low_coords, sample
+from .conventions import full_to_low_coords, low_to_full_coords, sample
+from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, single_pair
 from .io import ImageLike, normalize, to_batch, to_pair
-from .models.doduo_net import STRIDE, ImageState, NetOutput
 from .models.matching import dense_mask_from, min_grid_cells
+from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
 
 
 class DoduoModel(CorrespondenceModel):
     """Doduo (or a semantic baseline) ready for inference.
 
     Args:
-        net: the network (eval mode is set here).
+        net: the network, an ``nn.Module`` implementing :class:`~doduo.models.network.FlowNetwork`
+            (checked here; eval mode is set here).
         name: display name.
         device: torch device.
         resolution: fixed working resolution (H, W), multiples of 16; None = the input size
-            rounded to multiples of 16 (see :class:`doduo.base.CorrespondenceModel`).
+            rounded to multiples of 16 (see :class:`doduo.interface.CorrespondenceModel`).
         max_side: downscale inputs whose longer side exceeds this (None = never).
-        max_pixels: the pixel budget (see :class:`doduo.base.CorrespondenceModel`; None = none).
+        max_pixels: the pixel budget (see :class:`doduo.interface.CorrespondenceModel`; None = none).
         bf16: bfloat16 autocast (CPU AMX / CUDA), off by default. ``True`` runs the frozen semantic
             backbone (most of the FLOPs) in bf16 and the flow network and matching in fp32;
             ``"all"`` runs everything that autocast covers in bf16 (faster, less exact).
         frame_batch: how many target frames :meth:`match_frames` runs per batch.
     """
 
-    def __init__(self, net: nn.Module, name: str = "doduo", device: str = "cpu", resolution: Optional[Sequence[int]] = None,
+    net: FlowNetwork
+
+    def __init__(self, net: FlowNetwork, name: str = "doduo", device: str = "cpu", resolution: Optional[Sequence[int]] = None,
                  max_side: Optional[int] = None, bf16: "bool | str" = False, frame_batch: int = 4,
                  max_pixels: Optional[int] = None):
         super().__init__(multiple=16, resolution=resolution, max_side=max_side, max_pixels=max_pixels)
+        check_network(net)
         self.net = net.eval()
-        ratio = getattr(net, "candidate_ratio", None)
-        has_prior = getattr(net, "dino", getattr(net, "prior", None)) is not None
+        ratio = net.candidate_ratio
+        has_prior = net.dino is not None
         self.min_pixels = STRIDE * STRIDE * min_grid_cells(ratio) if (ratio is not None and has_prior) else 0
         if self.resolution is not None and self.resolution[0] * self.resolution[1] < self.min_pixels:
             raise ValueError(f"resolution {self.resolution[0]}x{self.resolution[1]} is too small for candidate_ratio "
@@ -56,11 +59,6 @@ class DoduoModel(CorrespondenceModel):
         self.bf16 = bf16
         self.frame_batch = frame_batch
         self.to(device)
-
-    def to(self, device) -> "DoduoModel":
-        super().to(device)
-        self.net.to(self.device)
-        return self
 
     def _autocast(self, part: str = "all"):
         """bf16 autocast for ``part`` ("prior" or "all") when the mode covers it, else a no-op."""
@@ -87,16 +85,16 @@ class DoduoModel(CorrespondenceModel):
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
         b = src.shape[0]
         both = self._encode(torch.cat([src, dst], 0))
-        out = self._pair(_take(both, 0, b), _take(both, b, 2 * b), upsample=True)
+        out = self._pair(both.take(0, b), both.take(b, 2 * b), upsample=True)
         return self._result(out, with_mask)
 
     def _result(self, out: NetOutput, with_mask: bool) -> FlowResult:
         mask = None
         if with_mask and out.matching.index is not None:
-            h, w = out.flow_low.shape[-2:]
+            h, w = out.flow_cells.shape[-2:]
             mask = dense_mask_from(out.matching, h * w)
         flow = check_finite(out.flow.float(), f"{self.name}'s flow")
-        return FlowResult(flow=flow, flow_low=out.flow_low.float() * STRIDE, confidence=out.prob_max.float(),
+        return FlowResult(flow=flow, coarse_flow=out.flow_cells.float() * STRIDE, confidence=out.prob_max.float(),
                           candidate_mask=mask, stride=(STRIDE, STRIDE), matching=out.matching)
 
     @torch.no_grad()
@@ -128,13 +126,13 @@ class DoduoModel(CorrespondenceModel):
         if out.flow is not None:
             f = sample(out.flow.float(), p_work, mode="bilinear", padding="border")  # [B, N, 2]
         else:
-            f = sample(out.flow_low.float(), q, mode="bilinear", padding="border") * STRIDE  # [B, N, 2]
+            f = sample(out.flow_cells.float(), q, mode="bilinear", padding="border") * STRIDE  # [B, N, 2]
         conf = sample(out.prob_max[:, None].float(), q, mode="nearest", padding="border")[..., 0]  # [B, N]
         return check_finite(f, f"{self.name}'s flow"), conf
 
     def _points_to_work(self, p: torch.Tensor, hw: tuple[int, int], size: tuple[int, int]) -> torch.Tensor:
-        sx, sy = size[1] / hw[1], size[0] / hw[0]
-        return torch.stack([(p[:, 0] + 0.5) * sx - 0.5, (p[:, 1] + 0.5) * sy - 0.5], 1)
+        """Input-pixel points [N, 2] -> working-resolution pixels (an input pixel spans size/hw working pixels)."""
+        return low_to_full_coords(p, p.new_tensor([size[1] / hw[1], size[0] / hw[0]]))  # [N, 2]
 
     @torch.no_grad()
     def _match_pair(self, a: torch.Tensor, b: torch.Tensor, p: torch.Tensor) -> MatchResult:
@@ -151,13 +149,13 @@ class DoduoModel(CorrespondenceModel):
         Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
         :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
         """
-        if result.flow_low is None or result.confidence is None or self._learned_upsampling:
+        if result.coarse_flow is None or result.confidence is None or self._learned_upsampling:
             return super()._match_from(result, p)
         h, w = result.flow.shape[-2:]
         size = tuple(result.working_size) if result.working_size is not None else (h, w)
-        dev = result.flow_low.device
+        dev = result.coarse_flow.device
         q = full_to_low_coords(self._points_to_work(p, (h, w), size).to(dev), STRIDE)[None]  # [1, N, 2] grid coords
-        f = sample(result.flow_low[:1].float(), q, mode="bilinear", padding="border")[0]  # [N, 2] input pixels
+        f = sample(result.coarse_flow[:1].float(), q, mode="bilinear", padding="border")[0]  # [N, 2] input pixels
         conf = sample(result.confidence[:1, None].float(), q, mode="nearest", padding="border")[0, :, 0]  # [N]
         return MatchResult(points=(p.to(dev) + f).cpu(), confidence=conf.clamp(0, 1).cpu())
 
@@ -191,7 +189,7 @@ class DoduoModel(CorrespondenceModel):
     @property
     def _learned_upsampling(self) -> bool:
         """True when the network upsamples the 1/8 flow with learned weights (the sparse path then needs the full flow)."""
-        return getattr(self.net, "upsampler", None) is not None
+        return self.net.upsampler is not None
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         h, w = q01.shape[-2:]
@@ -239,7 +237,3 @@ class DoduoModel(CorrespondenceModel):
 def _square(pixels: int) -> str:
     side = 16 * -(-int(pixels ** 0.5) // 16)
     return f"{side}x{side}"
-
-
-def _take(state: ImageState, i: int, j: int) -> ImageState:
-    return ImageState(*(None if t is None else t[i:j] for t in (state.feat, state.sem)))

@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from PIL import Image
 
-from .base import CorrespondenceModel
+from .interface import CorrespondenceModel
 from .conventions import grid_points, warp_blocks
 from .io import ImageLike, to_pair, write_flo
 from .viz import draw_matches, flow_to_color
@@ -23,8 +23,8 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
                        n_points: int = 60, log: Optional[Callable[[str], None]] = None) -> dict:
     """Compute the flow src -> dst and write it with visualisations to ``out_dir``.
 
-    The network runs once (one :meth:`~doduo.base.CorrespondenceModel.predict`); every file,
-    the sampled matches included (:meth:`~doduo.base.CorrespondenceModel.match_from`), is
+    The network runs once (one :meth:`~doduo.interface.CorrespondenceModel.predict`); every file,
+    the sampled matches included (:meth:`~doduo.interface.CorrespondenceModel.match_from`), is
     derived from that result.
 
     Files: ``flow.npy`` ([2, H, W] float32, x then y), ``flow.flo`` (Middlebury), ``flow.png``
@@ -39,7 +39,7 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     a, b = to_pair(src, dst)
     hw = tuple(a.shape[-2:])
     wh, ww = model.working_size(*hw)
-    say(f"running {getattr(model, 'name', type(model).__name__)} on the {hw[1]}x{hw[0]} pair at a {ww}x{wh} "
+    say(f"running {model.name} on the {hw[1]}x{hw[0]} pair at a {ww}x{wh} "
         "working resolution (one network pass) ...")
     t0 = time.perf_counter()
     res = model.predict(a, b)
@@ -64,7 +64,7 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     m = model.match_from(res, pts)  # the matches of the same pass, no second run
     save("matches.png", lambda p: Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy())).save(p))
     summary = {
-        "model": getattr(model, "name", type(model).__name__),
+        "model": model.name,
         "size": list(a8.shape[:2]),
         "working_size": list(model.working_size(*a8.shape[:2])),
         "mean_flow_xy": [float(flow[0].mean()), float(flow[1].mean())],

@@ -7,12 +7,12 @@
 
 Conventions: points in the source camera frame (x right, y down, z forward, metres); depth is
 z-depth in metres with 0 = invalid; joint conventions in :mod:`doduo.articulation.joints`; metrics
-in :mod:`doduo.articulation.metrics`. Method and benchmark: docs/articulation.md.
+in :mod:`doduo.articulation.errors`. Method and benchmark: docs/articulation.md.
 """
 from .estimate import ArticulationResult, articulation_from_flow, articulation_from_rgbd, estimate_articulation, split_moving_part
 from .joints import DegenerateMotionError, Joint, fit_joint, fit_prismatic, fit_revolute, fit_static
 from .lifting import LiftedPairs, flow_targets, grid_pixels, lift_correspondences, lookup_depth
-from .metrics import axis_angle_error, axis_position_error, correspondence_distance, joint_errors, state_error
+from .errors import axis_angle_error, axis_position_error, correspondence_distance, joint_errors, state_error
 from .rigid import DEFAULT_THRESHOLD, RigidFit, fit_rigid, ransac_rigid
 
 __all__ = [

@@ -1,5 +1,5 @@
-"""The rendered articulation benchmark (MuJoCo scenes, :mod:`.synthetic`): every method through the
-same pipeline, paper-style table.
+"""The benchmark of articulation estimation on rendered MuJoCo scenes (:mod:`.rendered_pairs`): every
+method through the same pipeline, paper-style table.
 
 A method is a registry name (``doduo.load(name)``: its dense ``flow`` gives the correspondences)
 or ``"oracle"`` (the true flow, a sanity check of the pipeline). For each sample the source
@@ -12,16 +12,16 @@ centroid to the true axis.
 from __future__ import annotations
 
 import time
-from typing import Callable, Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
 from .estimate import articulation_from_flow
 from .joints import Joint
 from .lifting import flow_targets, grid_pixels, lift_correspondences
-from .metrics import axis_position_error, correspondence_distance, joint_errors
+from .errors import axis_position_error, correspondence_distance, joint_errors
 from .rigid import DEFAULT_THRESHOLD
-from .synthetic import ArticulationSample, true_flow
+from .rendered_pairs import ArticulationSample, true_flow
 
 FlowFn = Callable[[ArticulationSample], np.ndarray]
 
@@ -151,26 +151,28 @@ def format_tables(summaries: dict, header: Optional[str] = None) -> str:
 
 
 def run_benchmark(methods: Sequence[str], n: int = 30, seed: int = 0, size: int = 256, device: str = "cpu",
-                  skip_missing: bool = True, progress: bool = False, **kwargs) -> tuple[dict, dict]:
-    """Render ``n`` seeded MuJoCo samples (:func:`doduo.articulation.synthetic.make_samples`) and
+                  skip_missing: bool = True, progress: bool = False, options: Optional[Mapping[str, dict]] = None,
+                  **kwargs) -> tuple[dict, dict]:
+    """Render ``n`` seeded MuJoCo samples (:func:`doduo.articulation.rendered_pairs.make_samples`) and
     evaluate every method on the same samples.
 
     Args:
-        methods: registry names or ``"oracle"``.
+        methods: registry names, weights files or ``"oracle"``.
         skip_missing: a method that cannot be loaded is reported and skipped instead of raising.
+        options: further :func:`doduo.load` options per method name (e.g. ``{"doduo": {"bf16": True}}``).
         **kwargs: :func:`evaluate_sample` options (joint, stride, threshold, auto_mask, seed).
 
     Returns:
         ``summaries`` {method: :func:`summarize` output} and ``rows`` {method: per-sample rows};
         skipped methods appear in ``summaries`` as ``{"skipped": reason}``.
     """
-    from .synthetic import make_samples
+    from .rendered_pairs import make_samples
 
     samples = make_samples(n, seed=seed, size=(size, size))
     summaries, rows = {}, {}
     for name in methods:
         try:
-            fn = method_flow(name, device=device)
+            fn = method_flow(name, device=device, **(options or {}).get(name, {}))
         except (FileNotFoundError, KeyError, RuntimeError, ImportError, ValueError) as exc:
             if not skip_missing:
                 raise

@@ -1,6 +1,6 @@
 """Benchmark report files: settings, engine, summaries and per-sample rows; merging a re-run.
 
-A report is the JSON that ``doduo articulation bench --json`` writes::
+A report is the JSON that ``doduo eval articulation --json`` writes::
 
     {"engine": {"engine": "MuJoCo 4.0.1", "gl_backend": "egl"}, "settings": {n, seed, size, joint, ...},
      "weights": {method: {"file", "sha256"}}, "summaries": {method: ...}, "rows": {method: [...]}, "args": {...}}

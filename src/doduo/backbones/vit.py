@@ -14,7 +14,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .base import SemanticBackbone
+from .backbone import SemanticBackbone
 
 
 @dataclass(frozen=True)
@@ -228,5 +228,5 @@ class VisionTransformer(SemanticBackbone):
 
 
 def build_dino_vits8() -> VisionTransformer:
-    """A randomly initialised DINO ViT-S/8 (load weights with ``load_state_dict(..., strict=True)``)."""
+    """A randomly initialised DINO ViT-S/8 (weights go in with :func:`doduo.weights.load_into`)."""
     return VisionTransformer(DINO_VITS8)

@@ -1,1 +1,1 @@
-"""Baselines that share the :class:`doduo.base.CorrespondenceModel` interface."""
+"""Baselines that share the :class:`doduo.interface.CorrespondenceModel` interface."""

@@ -3,6 +3,8 @@
 Both run on grayscale uint8 frames at the input resolution (no resizing: ``multiple=1``) and
 return ``target = source + flow`` in pixels, the doduo convention (OpenCV's ``prev -> next`` flow
 is exactly that). They have no matching confidence: :meth:`CorrespondenceModel.match` reports 1.
+They are ``torch.nn.Module`` s without parameters and answer the whole interface through its
+generic defaults (dense flow sampled at the query points, ``predict_bidirectional`` = two passes).
 """
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ import cv2
 import numpy as np
 import torch
 
-from ..base import CorrespondenceModel, FlowResult
+from ..interface import CorrespondenceModel, FlowResult
+from ..registry import register_model
 
 
 def _to_gray_u8(batch: torch.Tensor) -> list[np.ndarray]:
@@ -35,6 +38,7 @@ class _OpenCVFlow(CorrespondenceModel):
         return FlowResult(flow=flow.to(src.device))
 
 
+@register_model("dis", "OpenCV DIS optical flow (medium preset)", license="Apache-2.0")
 class DISFlow(_OpenCVFlow):
     """OpenCV's Dense Inverse Search flow.
 
@@ -51,14 +55,15 @@ class DISFlow(_OpenCVFlow):
     def __init__(self, device: str = "cpu", preset: str = "medium", **kwargs):
         if preset not in self._PRESETS:
             raise ValueError(f"unknown DIS preset {preset!r}; use one of {', '.join(self._PRESETS)}")
-        self.preset = preset
         super().__init__(device=device, **kwargs)
+        self.preset = preset
 
     def _pair_flow(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         dis = cv2.DISOpticalFlow_create(self._PRESETS[self.preset])  # fresh object: no state between pairs
         return dis.calc(a, b, None)
 
 
+@register_model("farneback", "OpenCV Farneback optical flow", license="Apache-2.0")
 class FarnebackFlow(_OpenCVFlow):
     """OpenCV's Farneback polynomial-expansion flow (5-level pyramid, window 15).
 
@@ -71,8 +76,8 @@ class FarnebackFlow(_OpenCVFlow):
     name = "farneback"
 
     def __init__(self, device: str = "cpu", levels: int = 5, winsize: int = 15, iterations: int = 3, **kwargs):
-        self.levels, self.winsize, self.iterations = int(levels), int(winsize), int(iterations)
         super().__init__(device=device, **kwargs)
+        self.levels, self.winsize, self.iterations = int(levels), int(winsize), int(iterations)
 
     def _pair_flow(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return cv2.calcOpticalFlowFarneback(a, b, None, pyr_scale=0.5, levels=self.levels, winsize=self.winsize,

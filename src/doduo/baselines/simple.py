@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import torch
 
-from ..base import CorrespondenceModel, FlowResult
+from ..interface import CorrespondenceModel, FlowResult
+from ..registry import register_model
 
 
+@register_model("zero", "Zero flow (every pixel stays put)")
 class ZeroFlow(CorrespondenceModel):
-    """Every pixel maps to itself (the floor every method must beat)."""
+    """Every pixel maps to itself (the floor every method must beat); a module without parameters."""
 
     name = "zero"
 

@@ -1,7 +1,8 @@
 """Command-line interface: ``doduo <command> ...`` (also ``python -m doduo``).
 
 Each command lives in its own module of this package exposing ``register(subparsers)``, which adds
-a sub-parser whose ``func`` attribute takes the parsed arguments. The CLI is a thin layer over the
+a sub-parser whose ``func`` attribute takes the parsed arguments (``eval_articulation_cmd`` and
+``eval_manipulation_cmd`` add theirs to the ``eval`` group). The CLI is a thin layer over the
 library: no computation lives here.
 """
 from __future__ import annotations
@@ -9,9 +10,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 import warnings
-from typing import Optional, Sequence
+from typing import NoReturn, Optional, Sequence
 
 # module name (in doduo.cli) for each command group, in help order
 COMMAND_MODULES = (
@@ -22,14 +24,28 @@ COMMAND_MODULES = (
     "eval_cmd",
     "track_cmd",
     "articulation_cmd",
-    "manipulate_cmd",
     "view_cmd",
 )
+SUBCOMMAND_DESTS = ("train_command", "eval_command", "articulation_command")  # nested commands, for error lines
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with a pointer to the command groups when a command name is not known."""
+
+    def error(self, message: str) -> NoReturn:
+        commands = [a.metavar or a.dest for a in self._actions if isinstance(a, argparse._SubParsersAction)]
+        m = re.match(r"argument ([^:]+): invalid choice: '([^']*)'", message)
+        m = m if m and m.group(1) in commands else None  # an unknown command, not a bad option value
+        if m and m.group(2).endswith((".yaml", ".yml")):
+            message += "; a config goes after run: doduo train run CONFIG"
+        elif m:
+            message += "; training commands are under `doduo train`, every benchmark under `doduo eval` (see doduo --help)"
+        super().error(message)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser with every available command."""
-    parser = argparse.ArgumentParser(prog="doduo", description="Dense visual correspondence (Doduo).")
+    parser = _Parser(prog="doduo", description="Dense visual correspondence (Doduo).")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         try:
@@ -70,7 +86,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    name = " ".join(str(getattr(args, k)) for k in ("command", "eval_command") if getattr(args, k, None))
+    name = " ".join(str(getattr(args, k)) for k in ("command", *SUBCOMMAND_DESTS) if getattr(args, k, None))
 
     def notice(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ARG001
         print(f"doduo {name}: notice: {_one_line(Warning(message))}", file=sys.stderr, flush=True)

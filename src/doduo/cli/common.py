@@ -8,7 +8,10 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
-from typing import Iterable, Optional
+from typing import TYPE_CHECKING, Iterable, Optional, Sequence
+
+if TYPE_CHECKING:
+    from doduo.interface import CorrespondenceModel
 
 
 def _int(text: str) -> int:
@@ -57,7 +60,7 @@ def device(text: str) -> str:
     """A torch device this build can use (``cpu`` is accepted without importing torch)."""
     if text == "cpu":
         return text
-    from doduo.base import check_device
+    from doduo.interface import check_device
 
     try:
         check_device(text)
@@ -66,38 +69,100 @@ def device(text: str) -> str:
     return text
 
 
-def add_model_options(p: argparse.ArgumentParser) -> None:
-    """--model, --device, --resolution, --max-side, --max-pixels, --bf16, --threads."""
-    p.add_argument("--model", default=None, help="model name (see `doduo models`) or checkpoint path; default: doduo")
-    p.add_argument("--device", type=device, default="cpu", help="torch device, e.g. cpu or cuda")
-    p.add_argument("--resolution", type=positive_int, nargs=2, metavar=("H", "W"),
-                   help="working resolution (multiples of 16)")
-    p.add_argument("--max-side", type=positive_int, default=None, help="downscale inputs whose longer side exceeds this")
-    p.add_argument("--max-pixels", type=nonnegative_int, default=None,
+MODEL_HELP = "model name (see `doduo models`) or weights file; default: doduo"
+DODUO_METHOD_HELP = ("the model the method 'doduo' of --methods stands for (a name or weights file); --resolution, "
+                     "--bf16 and --max-pixels apply to it, --device to every method; default: doduo")
+
+
+def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) -> None:
+    """The options of every command that loads a model: --model, --resolution H W, --bf16, --device, --max-pixels.
+
+    :func:`load_model_from_args` loads the model they name; :func:`model_options` gives the
+    :func:`doduo.load` options they set (for commands that load several methods).
+    """
+    g = p.add_argument_group("model options")
+    g.add_argument("--model", default=None, help=model_help)
+    g.add_argument("--resolution", type=positive_int, nargs=2, metavar=("H", "W"),
+                   help="fixed working resolution of the network (multiples of the model's stride); "
+                        "default: from the input size")
+    g.add_argument("--bf16", action="store_true", help="bfloat16 autocast for the semantic prior (faster, less exact)")
+    g.add_argument("--device", type=device, default="cpu", help="torch device, e.g. cpu or cuda; default cpu")
+    g.add_argument("--max-pixels", type=nonnegative_int, default=None,
                    help="pixel budget: downscale inputs whose working size exceeds this many pixels "
                         "(default 524288; 0 = no budget)")
-    p.add_argument("--bf16", action="store_true", help="bfloat16 autocast for the semantic prior (faster, less exact)")
+
+
+def model_options(args: argparse.Namespace) -> dict:
+    """The :func:`doduo.load` options that the model options on the command line set (only those given)."""
+    opts: dict = {}
+    if args.resolution:
+        opts["resolution"] = tuple(args.resolution)
+    if args.max_pixels is not None:
+        opts["max_pixels"] = args.max_pixels or None  # 0 = no budget
+    if args.bf16:
+        opts["bf16"] = True
+    return opts
+
+
+def model_name(args: argparse.Namespace) -> str:
+    """The name or file that ``--model`` gives, the default model when it is not given."""
+    from doduo import DEFAULT_MODEL
+
+    return args.model or DEFAULT_MODEL
+
+
+def load_model_from_args(args: argparse.Namespace, device: Optional[str] = None, **extra) -> "CorrespondenceModel":
+    """The model the model options name, loaded with them (``device`` overrides ``--device``; ``extra``:
+    further :func:`doduo.load` options of the command, e.g. ``max_side``)."""
+    import doduo
+
+    opts = {**model_options(args), **{k: v for k, v in extra.items() if v is not None}}
+    try:
+        return doduo.load(model_name(args), device=device or args.device, **opts)
+    except TypeError as exc:  # a model without a bf16 mode (the baselines) refuses the option
+        if opts.get("bf16") and "bf16" in str(exc):
+            raise ValueError(f"model {model_name(args)!r} has no bf16 mode; drop --bf16") from None
+        raise
+
+
+def method_options(args: argparse.Namespace, methods: Sequence[str]) -> tuple[list[str], dict[str, dict]]:
+    """For a command comparing ``methods``: the list with ``doduo`` replaced by ``--model``, and the
+    :func:`doduo.load` options of that entry (``{name: options}``).
+
+    The model options describe the method ``doduo``; giving them without ``doduo`` among the methods
+    is an error (they would change nothing).
+    """
+    from doduo import DEFAULT_MODEL
+
+    given = args.model is not None or bool(model_options(args))
+    if DEFAULT_MODEL not in methods:
+        if given:
+            raise ValueError(f"--model, --resolution, --bf16 and --max-pixels set the method '{DEFAULT_MODEL}'; "
+                             f"add {DEFAULT_MODEL} to --methods or drop them")
+        return list(methods), {}
+    name, opts = model_name(args), model_options(args)
+    if opts and name != DEFAULT_MODEL and name in methods:
+        raise ValueError(f"--model {name} is also in --methods, and the model options would apply to both; "
+                         "measure one of them in a separate run")
+    return [name if m == DEFAULT_MODEL else m for m in methods], {name: opts}
+
+
+def add_max_side_option(p: argparse.ArgumentParser) -> None:
+    """--max-side: downscale inputs whose longer side exceeds it (a :func:`doduo.load` option)."""
+    p.add_argument("--max-side", type=positive_int, default=None, help="downscale inputs whose longer side exceeds this")
+
+
+def add_threads_option(p: argparse.ArgumentParser) -> None:
+    """--threads: torch CPU threads."""
     p.add_argument("--threads", type=nonnegative_int, default=0, help="torch CPU threads (0 = torch default)")
 
 
-def load_model(args: argparse.Namespace):
-    """The model the options name, with the options applied."""
-    import torch
-
-    import doduo
-
+def apply_threads(args: argparse.Namespace) -> None:
+    """Set torch's CPU thread count when ``--threads`` asks for one."""
     if args.threads:
+        import torch
+
         torch.set_num_threads(args.threads)
-    opts = {}
-    if args.resolution:
-        opts["resolution"] = tuple(args.resolution)
-    if args.max_side:
-        opts["max_side"] = args.max_side
-    if getattr(args, "max_pixels", None) is not None:
-        opts["max_pixels"] = args.max_pixels or None
-    if args.bf16:
-        opts["bf16"] = True
-    return doduo.load(args.model, device=args.device, **opts)
 
 
 def check_outputs(outputs: Iterable[os.PathLike], inputs: Iterable[Optional[os.PathLike]]) -> None:

@@ -1,4 +1,5 @@
-"""``doduo eval tapvid`` and ``doduo eval benchmarks``: thin wrappers over :mod:`doduo.eval`."""
+"""The ``doduo eval`` group: ``tapvid``, ``flow`` and ``castle-pickle`` (thin wrappers over :mod:`doduo.eval`);
+``articulation`` and ``manipulation`` come from their own modules."""
 from __future__ import annotations
 
 import argparse
@@ -8,55 +9,63 @@ import re
 from pathlib import Path
 from typing import Optional
 
-from ..eval.matching import FB_THRESHOLD
-from .common import device, positive_float, positive_int
+from ..eval.tracking_protocol import FB_THRESHOLD
+from .common import (DODUO_METHOD_HELP, add_model_options, load_model_from_args, method_options, model_name, positive_float,
+                     positive_int)
 
 SUMMARY_KEYS = ("aj_oracle", "aj_honest", "delta_avg", "oa_honest", "ad")
+FLOW_METHODS = ("zero", "dis", "farneback")  # `eval flow` default: the offline baselines
 
 
 def register(subparsers) -> None:
-    """Add the ``eval`` command group."""
-    p = subparsers.add_parser("eval", help="evaluate models (TAP-Vid protocol, offline benchmarks)")
-    sub = p.add_subparsers(dest="eval_command", metavar="SUITE")
+    """Add the ``eval`` command group: every benchmark."""
+    from . import eval_articulation_cmd, eval_manipulation_cmd
+
+    p = subparsers.add_parser("eval", help="benchmarks: TAP-Vid protocol, flow with ground truth, articulation, manipulation")
+    sub = p.add_subparsers(dest="eval_command", metavar="BENCHMARK")
 
     t = sub.add_parser("tapvid", help="TAP-Vid protocol on a TAP-Vid pickle (resumable; torchrun shards it)")
     t.add_argument("--data", required=True, help="TAP-Vid pickle (tapvid_davis.pkl layout or a list of videos)")
-    t.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
     t.add_argument("--query-mode", choices=("first", "strided"), default="first")
-    t.add_argument("--resolution", type=int, default=256, help="evaluation raster side (TAP-Vid: 256)")
+    t.add_argument("--raster", type=positive_int, default=256,
+                   help="side of the square evaluation raster the videos are resized to (TAP-Vid: 256)")
     t.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
                    help=f"forward-backward occlusion threshold in raster px (honest AJ); default {FB_THRESHOLD:g}")
     t.add_argument("--conf-threshold", type=float, default=None, help="also occlude when confidence is below this")
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
     t.add_argument("--max-videos", type=positive_int, default=None, help="evaluate only the first N videos")
-    t.add_argument("--device", type=device, default="cpu")
     t.add_argument("--json", required=True,
                    help="output JSON (per-video + mean); OUT.partial.json holds progress (OUT.partial.rankR.json under "
                         "torchrun, which shards the videos over its processes)")
     t.add_argument("--predictions", default=None,
                    help="predicted tracks + visibility, TAP-Vid layout (.npz); default OUT.tracks.npz beside --json, 'none' to skip")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_model_options(t)
     t.set_defaults(func=_tapvid)
 
-    b = sub.add_parser("benchmarks", help="offline benchmarks with real ground truth, side by side")
-    b.add_argument("--model", nargs="+", default=["zero", "dis", "farneback"], help="models to compare")
+    b = sub.add_parser("flow", help="flow and matching with real ground truth (Castle, Motorcycle, stress set), side by side")
+    b.add_argument("--methods", nargs="+", default=list(FLOW_METHODS),
+                   help=f"models to compare: registry names or weights files; default {' '.join(FLOW_METHODS)}")
     b.add_argument("--json", required=True, help="output JSON")
     b.add_argument("--markdown", default=None, help="output markdown table")
     b.add_argument("--quick", action="store_true", help="tiny versions of every benchmark (tests, smoke checks)")
     b.add_argument("--only", nargs="+", default=None, help="run only these benchmarks (motorcycle, castle, stress)")
     b.add_argument("--append", action="store_true",
                    help="add these models to the results already in --json (same settings) instead of replacing them")
-    b.add_argument("--device", type=device, default="cpu")
-    b.add_argument("--bf16", action="store_true", help="run the (Doduo-style) models in bf16 mode; rows named 'NAME (bf16)'")
     b.add_argument("--quiet", action="store_true", help="no progress bars")
-    b.set_defaults(func=_benchmarks)
-    c = sub.add_parser("export-castle", help="write ViSP Castle-simu as a TAP-Vid pickle (DAVIS layout)")
+    add_model_options(b, model_help=DODUO_METHOD_HELP + " (its row is named by them, e.g. 'doduo (bf16)')")
+    b.set_defaults(func=_flow)
+
+    c = sub.add_parser("castle-pickle", help="write the ViSP Castle-simu benchmark video as a TAP-Vid pickle (DAVIS layout)")
     c.add_argument("output", help="output .pkl")
     c.add_argument("--points", type=positive_int, default=256, help="query points (default 256)")
     c.add_argument("--stride", type=positive_int, default=1, help="use every k-th frame (default 1: all 40)")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--root", default=None, help="Castle-simu folder (default: Debian visp-images-data location)")
-    c.set_defaults(func=_export_castle)
+    c.set_defaults(func=_castle_pickle)
+
+    eval_articulation_cmd.register(sub)
+    eval_manipulation_cmd.register(sub)
     p.set_defaults(func=lambda args: p.print_help() or 2)
 
 
@@ -75,26 +84,25 @@ def _sidecars(out: str) -> list[Path]:
 
 
 def _tapvid(args: argparse.Namespace) -> int:
-    import doduo
-    from ..eval.distributed import Group, device_for, world_from_env
+    from ..distributed import Group, device_for, world_from_env
     from ..eval.protocol import ProtocolConfig
     from ..eval.runner import evaluate_shard, merge_shards, remove_prediction_parts, save_predictions, save_results
 
-    if args.resolution < 16:
-        raise ValueError(f"--resolution must be >= 16, got {args.resolution}")
+    if args.raster < 16:
+        raise ValueError(f"--raster must be >= 16, got {args.raster}")
     if not Path(args.data).is_file():
         raise FileNotFoundError(f"TAP-Vid file not found: {args.data}")
     world = world_from_env()
-    model = doduo.load(args.model, device=device_for(args.device, world))
+    model = load_model_from_args(args, device=device_for(args.device, world))
     fb = None if args.no_backward else args.fb_threshold
     config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=fb, conf_threshold=args.conf_threshold,
                             backward=not args.no_backward)
     partial = _partial_path(args.json, world.rank if world.distributed else None)
     predictions = _predictions_path(args.json, args.predictions)
-    resolution = (args.resolution, args.resolution)
+    resolution = (args.raster, args.raster)
     with Group(world) as group:
         shard = evaluate_shard(model, args.data, config, resolution, resume_path=partial,
-                               progress=not args.quiet and world.rank == 0, model_name=args.model,
+                               progress=not args.quiet and world.rank == 0, model_name=model_name(args),
                                max_videos=args.max_videos, predictions_path=predictions, rank=world.rank,
                                world_size=world.size, resume_from=_sidecars(args.json))
         shards = group.gather(shard)  # rank 0: every shard; the others: None
@@ -127,7 +135,7 @@ def _predictions_path(out: str, value) -> Optional[Path]:
     return out.with_name(out.stem + ".tracks.npz")
 
 
-def _export_castle(args: argparse.Namespace) -> int:
+def _castle_pickle(args: argparse.Namespace) -> int:
     from ..eval.castle import castle_tapvid
     from ..eval.tapvid import write_tapvid_pickle
 
@@ -139,12 +147,13 @@ def _export_castle(args: argparse.Namespace) -> int:
     return 0
 
 
-def _benchmarks(args: argparse.Namespace) -> int:
+def _flow(args: argparse.Namespace) -> int:
     from ..eval.benchmarks import merge_results, run_benchmarks, write_markdown
     from ..eval.resume import write_json_atomic
 
-    res = run_benchmarks(args.model, quick=args.quick, only=args.only, device=args.device, progress=not args.quiet,
-                         bf16=args.bf16)
+    methods, options = method_options(args, args.methods)
+    res = run_benchmarks(methods, quick=args.quick, only=args.only, device=args.device, progress=not args.quiet,
+                         options=options)
     if args.append and Path(args.json).is_file():
         res = merge_results(json.loads(Path(args.json).read_text()), res)
     write_json_atomic(args.json, res)

@@ -3,22 +3,27 @@ from __future__ import annotations
 
 import argparse
 
-from .common import positive_int
+from .common import add_model_options, load_model_from_args
+
+DEFAULT_SIZE = (256, 256)  # the graph's (H, W) when --resolution is not given
 
 
 def _run(args: argparse.Namespace) -> int:
-    import doduo
-    from doduo.export import export_model
+    from doduo.deploy import export_model
 
-    model = doduo.load(args.model)
+    if args.bf16:
+        raise ValueError("the exported graph runs in float32 (bf16 is an autocast of the eager model); drop --bf16")
+    size = tuple(args.resolution or DEFAULT_SIZE)
+    model = load_model_from_args(args)
     fmt = "torch" if args.output.endswith(".pt2") else "onnx"
-    print(export_model(model, tuple(args.size), args.output, fmt))
+    print(export_model(model, size, args.output, fmt))
     return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("export", help="export the flow network (ONNX .onnx or torch.export .pt2) at a fixed size")
+    p = sub.add_parser("export", help="export the flow network (ONNX .onnx or torch.export .pt2) at a fixed size",
+                       description="Export the flow network at the fixed size --resolution H W "
+                                   f"(default {DEFAULT_SIZE[0]} {DEFAULT_SIZE[1]}).")
     p.add_argument("-o", "--output", required=True, help="output file: .onnx or .pt2")
-    p.add_argument("--model", default=None, help="model name or checkpoint path (default: doduo)")
-    p.add_argument("--size", type=positive_int, nargs=2, default=[256, 256], metavar=("H", "W"))
+    add_model_options(p)
     p.set_defaults(func=_run)

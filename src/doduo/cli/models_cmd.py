@@ -9,7 +9,7 @@ def _run(args: argparse.Namespace) -> int:
 
     for s in specs():
         mark = " (default)" if s.name == DEFAULT_MODEL else ""
-        print(f"{s.name}{mark}\n    {s.description}\n    weights: {s.weights}" + (f"\n    licence: {s.license}" if s.license else ""))
+        print(f"{s.name}{mark}\n    {s.description}\n    weights: {s.describe_weights()}" + (f"\n    licence: {s.license}" if s.license else ""))
     return 0
 
 

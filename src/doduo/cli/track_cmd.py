@@ -4,8 +4,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..eval.matching import FB_THRESHOLD
-from .common import check_outputs, device, nonnegative_int, positive_float, positive_int
+from ..eval.tracking_protocol import FB_THRESHOLD
+from .common import add_model_options, check_outputs, load_model_from_args, nonnegative_int, positive_float, positive_int
 
 
 def register(subparsers) -> None:
@@ -18,7 +18,6 @@ def register(subparsers) -> None:
     src.add_argument("--grid", type=positive_int, help="track an N x N grid of points")
     p.add_argument("-o", "--output", required=True, help="output prefix: writes OUT.npz and OUT.csv (OUT's dots are kept)")
     p.add_argument("--overlay", default=None, help="overlay video (.mp4/.avi/.gif); default OUT.mp4, 'none' to skip")
-    p.add_argument("--model", default="doduo", help="registry name or checkpoint path (default: doduo)")
     p.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
                    help=f"forward-backward visibility threshold, px at a 256-px longer side (default {FB_THRESHOLD:g})")
     p.add_argument("--no-backward", action="store_true", help="skip the backward pass (faster; no occlusion estimate)")
@@ -26,13 +25,12 @@ def register(subparsers) -> None:
                    help="longer side of the working resolution (default 256, as TAP-Vid's protocol; 0 = the video's own "
                         "size, slow: cost grows faster than the pixel count); tracks are reported in video pixels")
     p.add_argument("--max-frames", type=positive_int, default=None, help="stop after this many frames")
-    p.add_argument("--device", type=device, default="cpu")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_model_options(p)
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    import doduo
     from ..track import (DEFAULT_MAX_SIDE, OverlayWriter, grid_points, load_points, output_paths, save_tracks, track_video,
                          video_info, working_side)
 
@@ -43,7 +41,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ValueError(f"--query-frame {args.query_frame} is beyond --max-frames {args.max_frames}")
     info = video_info(args.video)
     points = load_points(args.points) if args.points else grid_points(info["height"], info["width"], args.grid)
-    model = doduo.load(args.model, device=args.device)
+    model = load_model_from_args(args)
     max_side = DEFAULT_MAX_SIDE if args.max_side is None else args.max_side
     if not args.quiet:
         with working_side(model, max_side):

@@ -1,4 +1,4 @@
-"""``doduo train`` (run / resume a training config), ``doduo train-cache``, ``doduo train-plot``, ``doduo train-export``."""
+"""The ``doduo train`` group: ``run`` (train / resume a config), ``cache``, ``plot``, ``release``, ``validate``."""
 from __future__ import annotations
 
 import argparse
@@ -7,8 +7,12 @@ from .common import nonnegative_int, positive_int
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add the training commands."""
-    p = subparsers.add_parser("train", help="self-supervised training on raw video (see docs/training.md)")
+    """Add the ``train`` command group."""
+    g = subparsers.add_parser("train", help="self-supervised training on raw video: run, cache, plot, release, validate "
+                              "(see docs/training.md)")
+    sub = g.add_subparsers(dest="train_command", metavar="SUBCOMMAND")
+
+    p = sub.add_parser("run", help="train (or resume) a YAML config")
     p.add_argument("config", help="YAML config (e.g. configs/default.yaml)")
     p.add_argument("overrides", nargs="*", help="key=value overrides, e.g. optim.steps=100 data.batch_size=2")
     mode = p.add_mutually_exclusive_group()
@@ -21,29 +25,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "the original config.yaml)")
     p.set_defaults(func=_train)
 
-    c = subparsers.add_parser("train-cache", help="precompute frozen features + segments of a training config")
+    c = sub.add_parser("cache", help="precompute frozen features + segments of a training config")
     c.add_argument("config")
     c.add_argument("overrides", nargs="*")
     c.add_argument("--batch", type=positive_int, default=4, help="frames per backbone batch")
     c.set_defaults(func=_cache)
 
-    pl = subparsers.add_parser("train-plot", help="plot loss curves of runs (metrics.csv) to a PNG")
+    pl = sub.add_parser("plot", help="plot loss curves of runs (metrics.csv) to a PNG")
     pl.add_argument("csv", nargs="+", help="metrics.csv files or run folders")
     pl.add_argument("-o", "--out", default="loss_curves.png")
     pl.add_argument("--smooth", type=positive_int, default=1, help="moving-average window (log rows)")
     pl.set_defaults(func=_plot)
 
-    e = subparsers.add_parser("train-export", help="export a run's last checkpoint (or a snapshot) to .safetensors + .json")
+    e = sub.add_parser("release", help="write a run's last checkpoint (or a snapshot) as inference weights "
+                       "(.safetensors + .json)")
     e.add_argument("run", help="run folder (holds config.yaml and last.pt)")
     e.add_argument("-o", "--out", required=True, help="output .safetensors path")
-    e.add_argument("--snapshot", help="export this snapshot of the run (snapshots/step_XXXXXX.safetensors) instead of last.pt")
+    e.add_argument("--snapshot", help="release this snapshot of the run (snapshots/step_XXXXXX.safetensors) instead of last.pt")
     e.add_argument("--steps-before", type=nonnegative_int, help="training steps already in model.init (when its file does not say)")
-    e.set_defaults(func=_export)
+    e.set_defaults(func=_release)
 
-    v = subparsers.add_parser("train-validate", help="score weights by the fixed model-selection rule (held-out photos)")
+    v = sub.add_parser("validate", help="score weights by the fixed model-selection rule (held-out photos)")
     v.add_argument("weights", nargs="+", help="model names or .safetensors / checkpoint paths (e.g. a run's snapshots)")
     v.add_argument("--json", help="write the scores to this JSON file")
     v.set_defaults(func=_validate)
+    g.set_defaults(func=lambda args: g.print_help() or 2)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -63,7 +69,7 @@ def _train(args: argparse.Namespace) -> int:
 def _cache(args: argparse.Namespace) -> int:
     from ..train import load_config
     from ..train.precompute import precompute_cache
-    from ..train.sources import discover_clips
+    from ..train.media import discover_clips
     from ..train.trainer import build_network
 
     cfg = load_config(args.config, args.overrides)
@@ -81,7 +87,7 @@ def _cache(args: argparse.Namespace) -> int:
 def _plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from ..train.metrics import plot_losses
+    from ..train.run_log import plot_losses
 
     paths = [Path(p) / "metrics.csv" if Path(p).is_dir() else Path(p) for p in args.csv]
     print(plot_losses(paths, args.out, smooth=args.smooth))
@@ -108,8 +114,8 @@ def _validate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _export(args: argparse.Namespace) -> int:
-    from ..train.export import export_run
+def _release(args: argparse.Namespace) -> int:
+    from ..train.release import release_run
 
-    print(export_run(args.run, args.out, snapshot=args.snapshot, steps_before=args.steps_before))
+    print(release_run(args.run, args.out, snapshot=args.snapshot, steps_before=args.steps_before))
     return 0

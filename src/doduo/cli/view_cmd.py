@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .common import add_model_options, load_model, port
+from .common import add_max_side_option, add_model_options, add_threads_option, apply_threads, load_model_from_args, port
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -13,7 +13,8 @@ def _run(args: argparse.Namespace) -> int:
 
     if not args.static:
         check_listen(args.host, args.port)  # before minutes of inference, not after
-    model = load_model(args)
+    apply_threads(args)
+    model = load_model_from_args(args, max_side=args.max_side)
     print(f"running {getattr(model, 'name', args.model)} on the pair (once) ...", file=sys.stderr)
     session = build_session(model, args.src, args.dst)
     print(f"inference took {session.inference_s:.1f} s", file=sys.stderr)
@@ -62,5 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to bind; default 127.0.0.1 (this machine only)")
     p.add_argument("--static", metavar="OUT.html", help="write a self-contained page instead of serving")
     add_model_options(p)
+    add_max_side_option(p)
+    add_threads_option(p)
     p.add_argument("--quiet", action="store_true", help="do not log requests")
     p.set_defaults(func=_run)

@@ -2,9 +2,9 @@
 
 * :mod:`doduo.eval.metrics` — ``compute_tapvid_metrics`` (official semantics) and average distance.
 * :mod:`doduo.eval.tapvid` — TAP-Vid pickle readers, 256x256 convention, query sampling.
-* :mod:`doduo.eval.matching` / :mod:`doduo.eval.protocol` — direct query-frame matching, occlusion.
+* :mod:`doduo.eval.tracking_protocol` / :mod:`doduo.eval.protocol` — direct query-frame matching, occlusion.
 * :mod:`doduo.eval.runner` — whole-dataset evaluation, resumable, in shards.
-* :mod:`doduo.eval.distributed` — ``torchrun``: shards over processes and machines, merged on rank 0.
+* ``torchrun ... -m doduo eval tapvid`` — shards over processes and machines (:mod:`doduo.distributed`), merged on rank 0.
 * :mod:`doduo.eval.benchmarks` — Middlebury stereo, ViSP Castle-simu, photo stress set.
 """
 from .metrics import average_distance, compute_tapvid_metrics

@@ -1,4 +1,4 @@
-"""``doduo eval benchmarks``: every offline benchmark with real ground truth, for several models.
+"""``doduo eval flow``: every offline flow benchmark with real ground truth, for several models.
 
 * ``castle`` — ViSP Castle-simu as a TAP-Vid video (:mod:`doduo.eval.castle`), the TAP-Vid protocol
   (first mode, 256x256, forward-backward occlusion), including a long-range breakdown.
@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import platform
 import time
-from typing import Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 from ..loading import load_model
 from .castle import castle_tapvid
 from .pairs import epe_scores, mean_of
@@ -73,9 +73,9 @@ def evaluate_model(model: CorrespondenceModel, data: dict, settings: dict, progr
 
 
 def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Sequence[str]] = None, device: str = "cpu",
-                   progress: bool = True, bf16: bool = False) -> dict:
-    """Run the benchmarks for each model name / checkpoint path (``bf16``: Doduo-style models in bf16 mode,
-    reported as ``"<name> (bf16)"``).
+                   progress: bool = True, options: Optional[Mapping[str, dict]] = None) -> dict:
+    """Run the benchmarks for each model name / checkpoint path (``options``: further :func:`doduo.load`
+    options per name; such a model is reported as e.g. ``"<name> (bf16)"``, see :func:`model_label`).
 
     Returns:
         ``{"settings": ..., "models": {name: {"castle": ..., "motorcycle": ..., "stress": ...,
@@ -89,8 +89,9 @@ def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Se
     data = prepare_data(settings, only)
     results = {}
     for name in tqdm(list(models), desc="models", unit="model", disable=not progress):
-        model = load_model(name, device=device, **({"bf16": True} if bf16 else {}))
-        key = f"{name} (bf16)" if bf16 else name
+        opts = (options or {}).get(name, {})
+        model = load_model(name, device=device, **opts)
+        key = model_label(name, opts)
         start = time.perf_counter()
         results[key] = evaluate_model(model, data, settings, progress=progress)
         results[key]["seconds"] = round(time.perf_counter() - start, 1)
@@ -98,6 +99,17 @@ def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Se
 
     settings["machine"] = f"{platform.machine()}, {torch.get_num_threads()} torch threads, torch {torch.__version__}"
     return {"settings": settings, "models": results}
+
+
+def model_label(name: str, options: Mapping[str, object]) -> str:
+    """The results key of model ``name`` loaded with ``options``: ``"doduo"``, ``"doduo (bf16)"``,
+    ``"doduo (bf16, 256x320, max_pixels 0)"``."""
+    parts = ["bf16"] if options.get("bf16") else []
+    if options.get("resolution"):
+        parts.append("x".join(str(int(v)) for v in options["resolution"]))
+    if "max_pixels" in options:
+        parts.append(f"max_pixels {options['max_pixels'] or 0}")
+    return f"{name} ({', '.join(parts)})" if parts else name
 
 
 def merge_results(old: dict, new: dict) -> dict:

@@ -19,7 +19,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..atomic import atomic_write
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 from .fingerprint import data_sha256, file_sha256, model_sha256
 from .protocol import ProtocolConfig, evaluate_video
 from .resume import ResumeFile, write_json_atomic
@@ -182,7 +182,7 @@ def evaluate_tapvid(
     predictions_path: Optional[Union[str, os.PathLike]] = None,
     resume_from: Sequence[Union[str, os.PathLike]] = (),
 ) -> dict:
-    """Run the TAP-Vid protocol on every video (one process; :mod:`doduo.eval.distributed` shards it).
+    """Run the TAP-Vid protocol on every video (one process; :mod:`doduo.distributed` and the CLI shard it).
 
     Args:
         model: the model to evaluate.

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 from .pairs import epe_scores
 
 WORKING_SIZE = (320, 480)

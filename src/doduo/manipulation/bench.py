@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Optional, Sequence, Union
+from typing import Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -109,13 +109,14 @@ def run_episode(task: Task, policy: Optional[CorrespondencePolicy], seed: int, m
                          seconds=round(time.perf_counter() - t0, 2), steps=log)
 
 
-def load_model(name: str, device: str = "cpu"):
-    """A correspondence model by registry name, or None for the ``oracle``."""
+def load_model(name: str, device: str = "cpu", **options):
+    """A correspondence model by registry name or weights file (``options``: :func:`doduo.load` options),
+    or None for the ``oracle``."""
     if name == ORACLE:
         return None
     import doduo
 
-    return doduo.load(name, device=device)
+    return doduo.load(name, device=device, **options)
 
 
 def weights_digest(name: str) -> Optional[str]:
@@ -129,10 +130,12 @@ def weights_digest(name: str) -> Optional[str]:
 
 def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], episodes: int = 10, max_iters: int = 5,
                   seed: int = 0, size: int = 256, config: PolicyConfig = PolicyConfig(), gif_dir: Optional[Path] = None,
-                  device: str = "cpu", progress: Optional[Callable[[EpisodeResult], None]] = None) -> dict:
+                  device: str = "cpu", progress: Optional[Callable[[EpisodeResult], None]] = None,
+                  options: Optional[Mapping[str, dict]] = None) -> dict:
     """Every model on every task for ``episodes`` seeded episodes (seeds ``seed .. seed+episodes-1``).
 
-    ``tasks`` are names (built with a ``size`` x ``size`` camera) or :class:`Task` objects (used as they are).
+    ``tasks`` are names (built with a ``size`` x ``size`` camera) or :class:`Task` objects (used as they are);
+    ``options`` maps a model name to further :func:`doduo.load` options for it (recorded in the settings).
 
     Returns:
         A JSON-serialisable dict: ``settings``, ``results[model][task]`` with ``successes``,
@@ -145,7 +148,7 @@ def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], epis
     cache: dict = {}  # (task, seed) -> (start, goal), shared by all models
     results: dict = {}
     for m in models:
-        model = load_model(m, device)
+        model = load_model(m, device, **(options or {}).get(m, {}))
         results[m] = {}
         for t, task in built.items():
             rows = []
@@ -165,6 +168,8 @@ def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], epis
                 "thresholds": {t: _threshold(task) for t, task in built.items()},
                 "physics": {t: _physics(task) for t, task in built.items()},
                 "weights_sha256": {m: weights_digest(m) for m in models}}
+    if any((options or {}).values()):
+        settings["model_options"] = {m: dict(o) for m, o in options.items() if o}
     return {"settings": settings, "results": results}
 
 

@@ -3,7 +3,7 @@
 Each call of :meth:`CorrespondencePolicy.act`:
 
 1. predicts the dense flow from the current RGB image to the goal RGB image with any
-   :class:`doduo.base.CorrespondenceModel` (``doduo.load(name)``), with a per-pixel confidence: the
+   :class:`doduo.interface.CorrespondenceModel` (``doduo.load(name)``), with a per-pixel confidence: the
    model's own (e.g. Doduo's matching probability) or, for models without one (optical flow),
    forward-backward consistency ``exp(-(|f(p) + b(p + f(p))| / cycle_tol)^2)``;
 2. selects one object pixel by its displacement (:mod:`doduo.manipulation.selection`);
@@ -21,7 +21,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 from ..conventions import sample
 from .geometry import depth_at, lift
 from .selection import SelectionConfig, select_point
@@ -86,7 +86,7 @@ class CorrespondencePolicy:
     """Zero-shot goal-conditioned manipulation policy around a correspondence model.
 
     Args:
-        model: any :class:`doduo.base.CorrespondenceModel`.
+        model: any :class:`doduo.interface.CorrespondenceModel`.
         config: :class:`PolicyConfig`.
         seed: seed of the generator used by the ``"random"`` selection rule.
 

@@ -18,7 +18,7 @@ from ..sim import Frame, mujoco
 from .bodies import FlexBody, FlexMaterial, cloth_sheet, placed, plush
 from .geometry import lift
 from .grasp import GraspConfig, VertexGrip, connect_constraints, pick_and_place
-from .metrics import mean_point_error, mesh_chamfer
+from .success import mean_point_error, mesh_chamfer
 from .oracle import true_flow
 from .scene import Camera, Physics, SceneParts, photo
 from .world import Observation, World

@@ -5,7 +5,6 @@ Parameter names follow the official release (``unimatch.backbone.*``, ``unimatch
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Optional
 
 import torch
@@ -13,51 +12,11 @@ from torch import nn
 
 from ..conventions import coords_grid, upsample_flow
 from .encoder import CNNEncoder
-from .matching import Matching, check_ratio, match_candidates
+from .matching import check_ratio, match_candidates
+from .network import STRIDE, ImageState, NetOutput
 from .position import add_window_position
 from .transformer import FeatureTransformer
 from .upsampler import ConvexUpsampler, check_upsampler
-
-STRIDE = 8
-
-
-@dataclass
-class NetOutput:
-    """Network outputs for a batch of pairs (h = H/8, w = W/8).
-
-    Attributes:
-        flow: [B, 2, H, W] flow in pixels (x, y).
-        flow_low: [B, 2, h, w] flow on the 1/8 grid, in grid cells.
-        corr_max: [B, h, w] max of the masked cost volume per source cell.
-        prob_max: [B, h, w] max matching probability per source cell (a confidence).
-        sem_src, sem_dst: [B, C', h, w] raw semantic tokens, or None without a prior.
-        matching: the :class:`Matching` (candidate indices and probabilities).
-    """
-
-    flow: Optional[torch.Tensor]
-    flow_low: torch.Tensor
-    corr_max: torch.Tensor
-    prob_max: torch.Tensor
-    sem_src: Optional[torch.Tensor]
-    sem_dst: Optional[torch.Tensor]
-    matching: Matching
-
-
-@dataclass
-class ImageState:
-    """Per-image work, computed once when one image is matched against many.
-
-    Attributes:
-        feat: [B, C, h, w] CNN features with position embedding (before the transformer), or None.
-        sem: [B, h*w, C'] raw semantic tokens, or None without a prior.
-    """
-
-    feat: Optional[torch.Tensor]
-    sem: Optional[torch.Tensor]
-
-    def expand(self, n: int) -> "ImageState":
-        """Repeat a batch-1 state n times along the batch (views, no copy)."""
-        return ImageState(*(None if t is None else t.expand(n, *t.shape[1:]) for t in (self.feat, self.sem)))
 
 
 class FeatureNet(nn.Module):
@@ -78,7 +37,7 @@ class FeatureNet(nn.Module):
 
 
 class DoduoNet(nn.Module):
-    """Semantic-aware flow.
+    """Semantic-aware flow (implements :class:`doduo.models.network.FlowNetwork`).
 
     Args:
         prior: frozen semantic backbone (``forward_grid(x, (h, w)) -> [B, h*w, C']``) or None
@@ -99,7 +58,7 @@ class DoduoNet(nn.Module):
         self.upsampler = ConvexUpsampler() if check_upsampler(upsampler) == "convex" else None
         self.candidate_ratio = check_ratio(candidate_ratio)
         self.chunk_budget = chunk_budget
-        self.widen_ties = True  # exact tie handling; graph export (doduo.export) turns it off
+        self.widen_ties = True  # exact tie handling; graph export (doduo.deploy) turns it off
 
     def train(self, mode: bool = True) -> "DoduoNet":
         super().train(mode)
@@ -128,7 +87,7 @@ class DoduoNet(nn.Module):
         out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
                                  upsample and not learned, widen_ties=self.widen_ties)
         if learned:
-            out.flow = self.upsampler(f_src, out.flow_low)  # [B, 2, H, W] pixels
+            out.flow = self.upsampler(f_src, out.flow_cells)  # [B, 2, H, W] pixels
         return out
 
     def encode_image(self, image: torch.Tensor, sem: Optional[torch.Tensor] = None) -> ImageState:
@@ -164,9 +123,7 @@ class DoduoNet(nn.Module):
             raise ValueError(f"source {tuple(src.shape)} and target {tuple(dst.shape)} shapes differ")
         b = src.shape[0]
         both = self.encode_image(torch.cat([src, dst], 0), _cat(sem_src, sem_dst))
-        a = ImageState(both.feat[:b], None if both.sem is None else both.sem[:b])
-        c = ImageState(both.feat[b:], None if both.sem is None else both.sem[b:])
-        return self.match_states(a, c, upsample)
+        return self.match_states(both.take(0, b), both.take(b, 2 * b), upsample)
 
     def forward_backward(self, src: torch.Tensor, dst: torch.Tensor, upsample: bool = True) -> tuple[NetOutput, NetOutput]:
         """Flows src->dst and dst->src from one transformer pass (the transformer is symmetric)."""
@@ -190,15 +147,15 @@ def flow_from_features(f_src: torch.Tensor, f_dst: torch.Tensor, sem_src: Option
     grid = coords_grid(1, h, w, f_src.device, f_src.dtype)[0].flatten(1).t()  # [h*w, 2]
     m = match_candidates(
         f_src.flatten(2).transpose(1, 2), f_dst.flatten(2).transpose(1, 2), grid, sem_src, sem_dst, ratio, budget, widen_ties,
-    )  # flow_low [B, h*w, 2]
-    flow_low = m.flow_low.transpose(1, 2).reshape(b, 2, h, w)  # [B, 2, h, w]
+    )  # m.flow [B, h*w, 2] cells
+    flow_cells = m.flow.transpose(1, 2).reshape(b, 2, h, w)  # [B, 2, h, w]
 
     def grid_map(t: Optional[torch.Tensor]) -> Optional[torch.Tensor]:
         return None if t is None else t.transpose(1, 2).reshape(b, -1, h, w)  # [B, C', h, w]
 
     return NetOutput(
-        flow=upsample_flow(flow_low, STRIDE) if upsample else None,
-        flow_low=flow_low,
+        flow=upsample_flow(flow_cells, STRIDE) if upsample else None,
+        flow_cells=flow_cells,
         corr_max=m.corr_max.view(b, h, w),
         prob_max=m.prob_max.view(b, h, w),
         sem_src=grid_map(sem_src),

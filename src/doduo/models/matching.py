@@ -24,7 +24,7 @@ class Matching:
     """Result of matching a source grid against a target grid (h x w cells each).
 
     Attributes:
-        flow_low: [B, 2, h, w] soft-argmax flow in grid cells (x, y).
+        flow: [B, h*w, 2] soft-argmax flow in grid cells (x, y), row-major over the source grid.
         prob_max: [B, h*w] max matching probability per source cell.
         corr_max: [B, h*w] max of the masked cost volume per source cell.
         index: [B, h*w, k] candidate target indices (row-major), or None (dense, no prior).
@@ -32,7 +32,7 @@ class Matching:
         keep: [B, h*w, k] bool, True where the slot is a kept candidate, or None.
     """
 
-    flow_low: torch.Tensor
+    flow: torch.Tensor
     prob_max: torch.Tensor
     corr_max: torch.Tensor
     index: Optional[torch.Tensor] = None
@@ -71,7 +71,7 @@ def min_grid_cells(ratio: float, candidates: int = 2) -> int:
     """The fewest 1/8 grid cells for which every source cell keeps at least ``candidates`` targets.
 
     Below it a soft-argmax over a single candidate gives confidence 1 and a flow that does not
-    depend on the flow network (:attr:`doduo.base.CorrespondenceModel.min_pixels`).
+    depend on the flow network (:attr:`doduo.interface.CorrespondenceModel.min_pixels`).
     """
     ratio = check_ratio(ratio)
     n = max(1, int((candidates - 1) / ratio) - 1)  # below the answer (kept is about ceil(ratio (n - 1)))
@@ -131,7 +131,7 @@ def match_candidates(f_src: torch.Tensor, f_dst: torch.Tensor, grid: torch.Tenso
         widen_ties: include every target tied with the threshold (exact; data-dependent size, so
             graph export turns it off: then exactly N - floor(q (N-1)) slots are considered).
     Returns:
-        :class:`Matching` with ``flow_low`` reshaped by the caller (here [B, N, 2] in ``flow_low``).
+        :class:`Matching` (``flow`` [B, N, 2] in grid cells; callers reshape it onto the grid).
     """
     with torch.autocast(device_type=f_src.device.type, enabled=False):  # mask + softmax stay in fp32
         f_src, f_dst = f_src.float(), f_dst.float()
@@ -184,7 +184,7 @@ def _match_fp32(f_src, f_dst, grid, sem_src, sem_dst, ratio, budget, widen_ties)
             return torch.cat([F.pad(t, (0, k - t.shape[-1])) for t in ts], 1)  # [B, N, k]
 
         index, prob, keep = pad_cat(idx_out), pad_cat(prob_out), pad_cat(keep_out)
-    return Matching(flow_low=flow, prob_max=torch.cat(pmax_out, 1), corr_max=torch.cat(corr_out, 1),
+    return Matching(flow=flow, prob_max=torch.cat(pmax_out, 1), corr_max=torch.cat(corr_out, 1),
                     index=index, prob=prob, keep=keep)
 
 

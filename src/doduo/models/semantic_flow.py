@@ -10,12 +10,14 @@ from typing import Optional
 import torch
 from torch import nn
 
-from .doduo_net import STRIDE, DoduoNet, ImageState, NetOutput, flow_from_features
+from .doduo_net import DoduoNet, flow_from_features
 from .matching import check_ratio
+from .network import STRIDE, ImageState, NetOutput
 
 
 class SemanticFlowNet(nn.Module):
-    """Soft-argmax flow from a frozen semantic backbone (no trainable parameters).
+    """Soft-argmax flow from a frozen semantic backbone (no trainable parameters; a
+    :class:`doduo.models.network.FlowNetwork`, with bilinear upsampling: ``upsampler`` is None).
 
     Args:
         prior: a :class:`doduo.backbones.SemanticBackbone`.
@@ -27,6 +29,7 @@ class SemanticFlowNet(nn.Module):
         self.dino = prior.requires_grad_(False)
         self.candidate_ratio = check_ratio(candidate_ratio, allow_none=True)
         self.chunk_budget = chunk_budget
+        self.upsampler = None  # the 1/8 flow is upsampled bilinearly
 
     check_size = staticmethod(DoduoNet.check_size)
 

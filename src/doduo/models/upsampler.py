@@ -33,28 +33,28 @@ def bilinear_logits(factor: int, floor: float = -30.0) -> torch.Tensor:
     return logits.reshape(9 * factor * factor).float()
 
 
-def convex_upsample(flow_low: torch.Tensor, logits: torch.Tensor, factor: int) -> torch.Tensor:
+def convex_upsample(flow_cells: torch.Tensor, logits: torch.Tensor, factor: int) -> torch.Tensor:
     """Convex x``factor`` upsampling.
 
     Args:
-        flow_low: ``[B, 2, h, w]`` flow in grid cells.
+        flow_cells: ``[B, 2, h, w]`` flow in grid cells.
         logits: ``[B, 9 * f * f, h, w]`` tap logits (layout of :func:`bilinear_logits`).
         factor: ``f``, pixels per cell.
 
     Returns:
         ``[B, 2, h * f, w * f]`` flow in pixels.
     """
-    b, _, h, w = flow_low.shape
+    b, _, h, w = flow_cells.shape
     f = factor
     weights = logits.view(b, 1, 9, f, f, h, w).softmax(dim=2)  # [B, 1, 9, f, f, h, w]
-    padded = F.pad(flow_low * f, (1, 1, 1, 1), mode="replicate")  # [B, 2, h+2, w+2] pixels; border = clamping
+    padded = F.pad(flow_cells * f, (1, 1, 1, 1), mode="replicate")  # [B, 2, h+2, w+2] pixels; border = clamping
     taps = F.unfold(padded, kernel_size=3).view(b, 2, 9, 1, 1, h, w)  # [B, 2, 9, 1, 1, h, w]
     up = (weights * taps).sum(dim=2)  # [B, 2, f, f, h, w]
     return up.permute(0, 1, 4, 2, 5, 3).reshape(b, 2, h * f, w * f)  # [B, 2, h*f, w*f]
 
 
 class ConvexUpsampler(nn.Module):
-    """Predicts the convex weights from ``[features, flow_low]`` and upsamples.
+    """Predicts the convex weights from ``[features, flow_cells]`` and upsamples.
 
     Args:
         channels: channels of the matching features (128 in Doduo).
@@ -72,11 +72,11 @@ class ConvexUpsampler(nn.Module):
         with torch.no_grad():
             self.head.bias.copy_(bilinear_logits(factor))
 
-    def forward(self, feat: torch.Tensor, flow_low: torch.Tensor) -> torch.Tensor:
-        """``feat`` [B, C, h, w] source matching features, ``flow_low`` [B, 2, h, w] cells -> [B, 2, H, W] pixels."""
-        x = torch.cat([feat, flow_low.to(feat.dtype)], 1)  # [B, C + 2, h, w]
+    def forward(self, feat: torch.Tensor, flow_cells: torch.Tensor) -> torch.Tensor:
+        """``feat`` [B, C, h, w] source matching features, ``flow_cells`` [B, 2, h, w] cells -> [B, 2, H, W] pixels."""
+        x = torch.cat([feat, flow_cells.to(feat.dtype)], 1)  # [B, C + 2, h, w]
         logits = self.head(F.relu(self.conv(x)))  # [B, 9 f f, h, w]
-        return convex_upsample(flow_low, logits.float(), self.factor)
+        return convex_upsample(flow_cells, logits.float(), self.factor)
 
 
 def check_upsampler(name: str) -> str:

@@ -9,7 +9,7 @@
 >>> from doduo.sim import Renderer, mujoco, add_look_at_camera  # doctest: +SKIP
 """
 from .backend import BackendError, select_backend
-from .camera import gl_cam_to_world, gl_intrinsics, mujoco_camera_quat
+from .gl_camera import gl_cam_to_world, gl_intrinsics, mujoco_camera_quat
 from .engine import engine_version, mujoco
 from .renderer import Frame, Renderer
 from .spec import add_look_at_camera, add_photo_material, fovy_for_intrinsics, set_offscreen_size

@@ -6,7 +6,7 @@
 ...     frame = r.render(data, "front")
 >>> frame.rgb.shape, frame.depth.shape, frame.seg.shape, frame.intrinsics  # doctest: +SKIP
 
-Conventions: :mod:`doduo.sim.camera` (doduo's camera frame and pixel centres).
+Conventions: :mod:`doduo.sim.gl_camera` (doduo's camera frame and pixel centres).
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import numpy as np
 
 from ..camera import Intrinsics, invert
 from .backend import select_backend
-from .camera import gl_cam_to_world, gl_intrinsics
+from .gl_camera import gl_cam_to_world, gl_intrinsics
 from .engine import mujoco
 
 

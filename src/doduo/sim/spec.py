@@ -6,7 +6,7 @@ from typing import Sequence
 import numpy as np
 
 from ..camera import look_at
-from .camera import mujoco_camera_quat
+from .gl_camera import mujoco_camera_quat
 from .engine import mujoco
 
 

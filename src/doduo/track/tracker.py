@@ -2,7 +2,7 @@
 
 Frames are streamed with OpenCV one at a time (a long video is never held in memory); every frame
 is matched directly against the query frame, and a point is visible when the forward-backward round
-trip returns within a threshold (see :mod:`doduo.eval.matching`). Coordinates are doduo pixels of
+trip returns within a threshold (see :mod:`doduo.eval.tracking_protocol`). Coordinates are doduo pixels of
 the video frames: (x, y), pixel centres at integers.
 """
 from __future__ import annotations
@@ -18,8 +18,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from ..base import CorrespondenceModel
-from ..eval.matching import FB_THRESHOLD, match_with_backward, predict_occlusion
+from ..interface import CorrespondenceModel
+from ..eval.tracking_protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
 DEFAULT_MAX_SIDE = 256  # `doduo track`'s working resolution: longer side, as TAP-Vid's 256x256 protocol
@@ -32,14 +32,13 @@ def working_side(model: CorrespondenceModel, max_side: Optional[int]):
     The model resizes the frames and reports matches in the input's pixels, so tracks stay in video
     pixels. A model with a fixed ``resolution`` keeps it; a tighter ``max_side`` of its own wins.
     """
-    old = getattr(model, "max_side", None)
-    if max_side and getattr(model, "resolution", None) is None:
+    old = model.max_side
+    if max_side and model.resolution is None:
         model.max_side = int(max_side) if old is None else min(int(old), int(max_side))
     try:
         yield model
     finally:
-        if hasattr(model, "max_side"):
-            model.max_side = old
+        model.max_side = old
 
 
 @dataclass

@@ -19,7 +19,7 @@ from PIL import Image
 from torch.utils.data import Dataset, Sampler
 
 from .config import DataConfig
-from .sources import Clip
+from .media import Clip
 
 
 @dataclass(frozen=True)
@@ -146,7 +146,7 @@ class PairDataset(Dataset):
             c = self.clips[clip]
             path = Path(self.cfg.seg_dir) / c.name / f"{c.frame_name(frame)}.png"
             if not path.is_file():
-                raise FileNotFoundError(f"segment mask {path} missing; run `doduo train-cache` or fix data.seg_dir")
+                raise FileNotFoundError(f"segment mask {path} missing; run `doduo train cache` or fix data.seg_dir")
             ids = np.array(Image.open(path))
             if ids.ndim != 2:
                 raise ValueError(f"{path}: expected a single-channel PNG of instance ids, got shape {ids.shape}")

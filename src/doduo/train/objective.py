@@ -55,7 +55,7 @@ def visible_region(cfg: LossConfig, corr_max: torch.Tensor, segs: Optional[torch
     raise ValueError(f"unknown loss.visible {cfg.visible!r}; use {', '.join(VISIBLE_MODES)}")
 
 
-def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: torch.Tensor, flow_low: torch.Tensor,
+def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: torch.Tensor, flow_cells: torch.Tensor,
                    corr_max: torch.Tensor, segs: Optional[torch.Tensor], sem_src: Optional[torch.Tensor],
                    sem_dst: Optional[torch.Tensor], bwd_flow: Optional[torch.Tensor] = None,
                    moving: Optional[torch.Tensor] = None) -> dict[str, torch.Tensor]:
@@ -65,7 +65,7 @@ def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: 
         cfg: weights and visible-region mode.
         src, dst: ImageNet-normalized frames ``[B, 3, H, W]``.
         flow: ``[B, 2, H, W]`` full-resolution flow (pixels).
-        flow_low: ``[B, 2, h, w]`` flow on the 1/8 grid (1/8-grid pixels).
+        flow_cells: ``[B, 2, h, w]`` flow on the 1/8 grid (grid cells).
         corr_max: ``[B, h, w]``.
         segs: ``[B, N, H, W]`` or None.
         sem_src, sem_dst: raw semantic tokens ``[B, C', h, w]`` (needed when featuremetric > 0).
@@ -76,7 +76,7 @@ def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: 
         ``{"photometric", "featuremetric", "distance_consistency", "smoothness", "loss"}`` scalars;
         every term is computed (for logging) but only weighted terms enter ``loss``.
     """
-    flow, flow_low = flow.float(), flow_low.float()
+    flow, flow_cells = flow.float(), flow_cells.float()
     src, dst = src.float(), dst.float()
     regions, union = visible_region(cfg, corr_max, segs, flow, bwd_flow, moving)
     terms = {
@@ -85,7 +85,7 @@ def compute_losses(cfg: LossConfig, src: torch.Tensor, dst: torch.Tensor, flow: 
         "smoothness": smoothness_loss(flow, regions).mean(),
     }
     if sem_src is not None and sem_dst is not None:
-        warped = warp(sem_dst.float(), flow_low, legacy=cfg.legacy_warp)  # [B, C', h, w]
+        warped = warp(sem_dst.float(), flow_cells, legacy=cfg.legacy_warp)  # [B, C', h, w]
         terms["featuremetric"] = featuremetric_loss(warped, sem_src.float(), union).mean()
     elif cfg.featuremetric > 0:
         raise ValueError("loss.featuremetric > 0 needs semantic tokens; set model.backbone")

@@ -1,4 +1,4 @@
-"""Fill the feature / segment cache of a dataset ahead of training (``doduo train-cache``).
+"""Fill the feature / segment cache of a dataset ahead of training (``doduo train cache``).
 
 Needs ``data.crops_per_frame > 0`` (the crops of a frame repeat) and ``data.cache_dir``. Every used
 frame x each of its crops gets its tokens, and the built-in segments when the source segments are
@@ -16,7 +16,7 @@ from .config import TrainConfig
 from .data import Crop, PairDataset, frame_key, stable_hash
 from .features import SemanticProvider
 from .segment import FeatureSegmenter
-from .sources import Clip
+from .media import Clip
 
 
 def cached_crops(ds: PairDataset) -> list[tuple[int, int, Crop]]:

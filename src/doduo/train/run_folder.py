@@ -1,6 +1,6 @@
 """A run folder's protection: a new run never overwrites an old one, a resume never rewrites its record.
 
-* ``doduo train`` into a folder that holds a run (:data:`RUN_FILES`) refuses unless the run is
+* ``doduo train run`` into a folder that holds a run (:data:`RUN_FILES`) refuses unless the run is
   resumed (``--resume``) or explicitly replaced (``--overwrite``, which deletes only that run's
   files: :data:`RUN_FILES`, :data:`RUN_EXTRAS` and the config records).
 * ``--resume`` compares the config with the one the run was trained with (its latest record) and

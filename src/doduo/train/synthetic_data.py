@@ -17,7 +17,7 @@ from torch.utils.data import Dataset
 
 from .config import DataConfig, SyntheticConfig
 from .data import PairDataset, stable_hash
-from .sources import Clip, PhotoCollection
+from .media import Clip, PhotoCollection
 from .synthetic import MotionRanges, SyntheticPair, fit_background, flow_at_cells, render_pair
 
 SMALL_MOTION_MAX = 0.2  # "small motion" pairs shrink every motion range by a factor in (0, 0.2]

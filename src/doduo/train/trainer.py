@@ -13,8 +13,9 @@ from __future__ import annotations
 import contextlib
 import signal
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import torch
 from torch import nn
@@ -23,20 +24,20 @@ from torch.utils.data import DataLoader, Dataset
 
 from ..io import normalize
 from .cache import FeatureCache, weights_hash
-from .checkpoint import CKPT_NAME, load_checkpoint, save_checkpoint
+from .resume_state import CKPT_NAME, load_checkpoint, save_checkpoint
 from .config import TrainConfig, validate
 from .data import PositionSampler, one_hot_segments
-from .distributed import DistInfo, all_reduce_mean, barrier, cleanup, init_distributed
-from .export import export_weights
+from ..distributed import DistInfo, all_reduce_mean, any_rank, barrier, cleanup, init_distributed
+from .release import save_trained_weights
 from .features import SemanticProvider
-from .metrics import MetricsLog
+from .run_log import MetricsLog
 from .motion import moving_masks_batch
 from .losses import flow_loss
 from .objective import compute_losses
 from .run_folder import check_run_folder, start_run_folder
 from .schedule import lr_factor
 from .segment import FeatureSegmenter
-from .sources import Clip, discover_clips
+from .media import Clip, discover_clips
 from .synthetic_data import training_dataset
 
 LOGGED = ("loss", "photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction",
@@ -77,11 +78,11 @@ def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tup
     net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio,
                    upsampler=cfg.model.upsampler)
     if cfg.model.init:
-        from ..checkpoint import load_into, read_weights
+        from ..weights import PRIOR_PREFIX, load_into, read_weights
 
         sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
-        load_into(net, {k: v for k, v in sd.items() if not k.startswith("dino.")}, cfg.model.init, strict_prior=False,
-                  fresh=("upsampler.",))  # a learned upsampler added to weights trained without one starts as bilinear
+        load_into(net, {k: v for k, v in sd.items() if not k.startswith(PRIOR_PREFIX)}, cfg.model.init,
+                  optional=(PRIOR_PREFIX, "upsampler."))  # a learned upsampler added to weights trained without one starts as bilinear
     return net, backbone
 
 
@@ -90,7 +91,7 @@ class Trainer:
 
     Args:
         cfg: the resolved configuration.
-        net: the network (default: :func:`build_network`); must return ``flow``, ``flow_low``,
+        net: the network (default: :func:`build_network`); must return ``flow``, ``flow_cells``,
             ``corr_max`` from ``net(src, dst, sem_src=, sem_dst=)``.
         backbone: the frozen semantic backbone (default: the net's prior or ``cfg.model.backbone``).
         clips: training clips (default: :func:`discover_clips` on ``cfg.data``).
@@ -166,7 +167,7 @@ class Trainer:
         with self._autocast():
             out = model(src, dst, sem_src=None if tok is None else tok[:b], sem_dst=None if tok is None else tok[b:])
         gt, valid = batch["flow"].to(dev), batch["valid"].to(dev)  # [B, 2, H, W], [B, H, W]
-        loss = flow_loss(out.flow.float(), out.flow_low.float(), gt, valid, batch["flow_cells"].to(dev),
+        loss = flow_loss(out.flow.float(), out.flow_cells.float(), gt, valid, batch["flow_cells"].to(dev),
                          batch["valid_cells"].to(dev)).mean()
         with torch.no_grad():
             epe = ((out.flow.float() - gt).norm(dim=1) * valid).sum() / valid.sum().clamp(min=1)
@@ -202,7 +203,7 @@ class Trainer:
         sem_s = tok_s.transpose(1, 2).reshape(b, -1, h, w)  # [B, C', h, w]
         sem_d = tok_d.transpose(1, 2).reshape(b, -1, h, w)
         moving = moving_masks_batch(src01, dst01) if self.cfg.loss.visible == "topk+motion" else None  # [B, H, W]
-        terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_low, out.corr_max, segs, sem_s, sem_d, bwd,
+        terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_cells, out.corr_max, segs, sem_s, sem_d, bwd,
                                moving)
         terms["synthetic"] = terms["loss"].new_tensor(0.0)
         return terms
@@ -218,8 +219,29 @@ class Trainer:
             allow_config_change: with ``resume``, go on with a config that differs from the record
                 (written beside it as ``config.resume_step{N}.yaml``).
         """
+        state = self._start(resume, overwrite, allow_config_change)
+        try:
+            with self._signals():
+                for batch in state.loader:
+                    stats = self._train_step(state, batch)
+                    self._log(state, stats)
+                    self._save_snapshot(state.step)
+                    stop = self._stop_requested()  # every rank stops at the same step
+                    if self._checkpoint_due(state.step) or stop:
+                        self._save_checkpoint(state)
+                    if stop:
+                        break
+        finally:
+            state.close()
+        if state.step >= self.cfg.optim.steps:
+            self._save_final_weights(state.step)
+        barrier(self.info)
+        cleanup(self.info)
+        return self.out_dir
+
+    def _start(self, resume: bool, overwrite: bool, allow_config_change: bool) -> _RunState:
+        """Check and prepare the run folder, restore ``last.pt`` when resuming, build what the loop needs."""
         cfg, info = self.cfg, self.info
-        main = info.is_main
         ckpt_path = self.out_dir / CKPT_NAME
         if resume and not ckpt_path.is_file():
             raise FileNotFoundError(f"--resume: no checkpoint at {ckpt_path}; start the run without --resume")
@@ -228,86 +250,117 @@ class Trainer:
         step = 0
         if resume:
             step = int(load_checkpoint(ckpt_path, self.net, opt, sched)["step"])
-        if main:
+        if info.is_main:
             start_run_folder(self.out_dir, cfg, resume, overwrite, changes, step)
         barrier(info)
         model: nn.Module = self.net
-        if info.world > 1:
+        if info.distributed:
             ids = [info.device.index] if info.device.type == "cuda" else None
             model = DistributedDataParallel(self.net, device_ids=ids)
         scaler = torch.amp.GradScaler("cuda") if self.amp is torch.float16 else None
-        loader = make_loader(training_dataset(self.clips, cfg.data, cfg.synthetic, cfg.seed, info.world), cfg, step,
-                             info.rank, info.world)
+        loader = make_loader(training_dataset(self.clips, cfg.data, cfg.synthetic, cfg.seed, info.size), cfg, step,
+                             info.rank, info.size)
         provider = self._provider()
-        log = MetricsLog(self.out_dir, tensorboard=True) if main else None
+        log = MetricsLog(self.out_dir, tensorboard=True) if info.is_main else None
         if log is not None:
             log.truncate_after(step)
         bar = None
-        if main and cfg.progress:
+        if info.is_main and cfg.progress:
             from tqdm import tqdm
 
             bar = tqdm(total=cfg.optim.steps, initial=step, desc="train", dynamic_ncols=True)
         trainable = [p for p in self.net.parameters() if p.requires_grad]
         self.net.train()
-        t_last, pairs = time.perf_counter(), 0
-        try:
-            with self._signals():
-                for batch in loader:
-                    terms = self._losses(model, provider, batch)
-                    opt.zero_grad(set_to_none=True)
-                    if scaler is not None:
-                        scaler.scale(terms["loss"]).backward()
-                        scaler.unscale_(opt)
-                    else:
-                        terms["loss"].backward()
-                    gnorm = torch.nn.utils.clip_grad_norm_(trainable, cfg.optim.grad_clip if cfg.optim.grad_clip > 0 else float("inf"))
-                    if scaler is not None:
-                        scaler.step(opt)
-                        scaler.update()
-                    else:
-                        opt.step()
-                    sched.step()
-                    step += 1
-                    pairs += cfg.data.batch_size * info.world
-                    if step % cfg.log_every == 0 or step == cfg.optim.steps:
-                        now = time.perf_counter()
-                        row = {"step": step, "lr": sched.get_last_lr()[0], "grad_norm": float(gnorm)}
-                        for k in LOGGED:  # terms of the last step (None = its batch kind has no such term)
-                            row[k] = float(all_reduce_mean(terms[k].detach().float(), info)) if k in terms else None
-                        row["step_time"] = (now - t_last) * cfg.data.batch_size * info.world / max(pairs, 1)
-                        row["pairs_per_s"] = pairs / max(now - t_last, 1e-9)
-                        t_last, pairs = now, 0
-                        if log is not None:
-                            log.log(row)
-                        if bar is not None:
-                            bar.set_postfix(loss=f"{row['loss']:.4f}", pairs_s=f"{row['pairs_per_s']:.2f}")
-                    if bar is not None:
-                        bar.update(1)
-                    if main and cfg.snapshot_every > 0 and step % cfg.snapshot_every == 0:
-                        export_weights(self.net, cfg, step, self.out_dir / "snapshots" / f"step_{step:06d}.safetensors")
-                    stop = self._stop_requested()
-                    if step % cfg.checkpoint_every == 0 or step == cfg.optim.steps or stop:
-                        self._save(ckpt_path, opt, sched, step)
-                    if stop:
-                        break
-        finally:
-            if bar is not None:
-                bar.close()
-            if log is not None:
-                log.close()
-        if step >= cfg.optim.steps and main:
-            export_weights(self.net, cfg, step, self.out_dir / "model.safetensors")
-        barrier(info)
-        cleanup(info)
-        return self.out_dir
+        return _RunState(model, opt, sched, scaler, loader, provider, trainable, step, log, bar)
+
+    def _train_step(self, state: _RunState, batch: dict) -> dict[str, torch.Tensor]:
+        """One optimizer step on ``batch``; returns its loss terms and ``grad_norm`` (before clipping)."""
+        cfg = self.cfg
+        terms = self._losses(state.model, state.provider, batch)
+        state.opt.zero_grad(set_to_none=True)
+        if state.scaler is not None:
+            state.scaler.scale(terms["loss"]).backward()
+            state.scaler.unscale_(state.opt)
+        else:
+            terms["loss"].backward()
+        clip = cfg.optim.grad_clip if cfg.optim.grad_clip > 0 else float("inf")
+        gnorm = torch.nn.utils.clip_grad_norm_(state.trainable, clip)
+        if state.scaler is not None:
+            state.scaler.step(state.opt)
+            state.scaler.update()
+        else:
+            state.opt.step()
+        state.sched.step()
+        state.step += 1
+        state.pairs += cfg.data.batch_size * self.info.size
+        return {**terms, "grad_norm": gnorm}
+
+    def _log(self, state: _RunState, stats: dict[str, torch.Tensor]) -> None:
+        """Every ``log_every`` steps and at the last: one ``metrics.csv`` row (terms averaged over ranks)."""
+        cfg, step = self.cfg, state.step
+        if step % cfg.log_every == 0 or step == cfg.optim.steps:
+            now = time.perf_counter()
+            row = {"step": step, "lr": state.sched.get_last_lr()[0], "grad_norm": float(stats["grad_norm"])}
+            for k in LOGGED:  # terms of the last step (None = its batch kind has no such term)
+                row[k] = float(all_reduce_mean(stats[k].detach().float(), self.info)) if k in stats else None
+            row["step_time"] = (now - state.t_last) * cfg.data.batch_size * self.info.size / max(state.pairs, 1)
+            row["pairs_per_s"] = state.pairs / max(now - state.t_last, 1e-9)
+            state.t_last, state.pairs = now, 0
+            if state.log is not None:
+                state.log.log(row)
+            if state.bar is not None:
+                state.bar.set_postfix(loss=f"{row['loss']:.4f}", pairs_s=f"{row['pairs_per_s']:.2f}")
+        if state.bar is not None:
+            state.bar.update(1)
 
     def _stop_requested(self) -> bool:
-        flag = torch.tensor(1.0 if self._stop else 0.0, device=self.info.device)
-        if self.info.world > 1:
-            torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
-        return bool(flag.item() > 0)
+        """Whether any rank got SIGTERM / SIGINT (the same answer on every rank)."""
+        return any_rank(self._stop, self.info)
 
-    def _save(self, path: Path, opt, sched, step: int) -> None:
+    # ------------------------------------------------------------------ files
+    def _checkpoint_due(self, step: int) -> bool:
+        """Every ``checkpoint_every`` steps and at the last (a signal forces one too, in :meth:`run`)."""
+        return step % self.cfg.checkpoint_every == 0 or step == self.cfg.optim.steps
+
+    def _save_checkpoint(self, state: _RunState) -> None:
+        """The full resumable state to ``<out_dir>/last.pt`` (rank 0 writes; every rank waits for it)."""
         if self.info.is_main:
-            save_checkpoint(path, self.net, opt, sched, step, data_position=step)
+            save_checkpoint(self.out_dir / CKPT_NAME, self.net, state.opt, state.sched, state.step,
+                            data_position=state.step)
         barrier(self.info)
+
+    def _save_snapshot(self, step: int) -> None:
+        """Every ``snapshot_every`` steps (0: never), the weights to ``snapshots/step_NNNNNN.safetensors``."""
+        cfg = self.cfg
+        if self.info.is_main and cfg.snapshot_every > 0 and step % cfg.snapshot_every == 0:
+            save_trained_weights(self.net, cfg, step, self.out_dir / "snapshots" / f"step_{step:06d}.safetensors")
+
+    def _save_final_weights(self, step: int) -> None:
+        """The trained weights to ``<out_dir>/model.safetensors`` (rank 0)."""
+        if self.info.is_main:
+            save_trained_weights(self.net, self.cfg, step, self.out_dir / "model.safetensors")
+
+
+@dataclass
+class _RunState:
+    """What one call of :meth:`Trainer.run` works with; ``step`` counts the optimizer steps done."""
+
+    model: nn.Module  # the net, in DistributedDataParallel under torchrun
+    opt: torch.optim.Optimizer
+    sched: torch.optim.lr_scheduler.LambdaLR
+    scaler: Optional[torch.amp.GradScaler]  # fp16 only
+    loader: DataLoader
+    provider: SemanticProvider
+    trainable: list[nn.Parameter]
+    step: int
+    log: Optional[MetricsLog] = None  # rank 0
+    bar: Optional[Any] = None  # tqdm progress bar: rank 0 with cfg.progress
+    t_last: float = field(default_factory=time.perf_counter)  # when the last row was logged
+    pairs: int = 0  # training pairs (all ranks) since then
+
+    def close(self) -> None:
+        """Close the progress bar and the log (its TensorBoard writer)."""
+        if self.bar is not None:
+            self.bar.close()
+        if self.log is not None:
+            self.log.close()

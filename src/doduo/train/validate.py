@@ -15,7 +15,7 @@ import torch
 
 from .config import DataConfig
 from .data import Crop, apply_crop
-from .sources import Clip
+from .media import Clip
 from .synthetic import MotionRanges
 
 
@@ -74,7 +74,7 @@ def selection_pairs(photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = S
     on (``synthetic.holdout_every`` uses the same split). Deterministic: render once, score many models.
     """
     from .config import SyntheticConfig
-    from .sources import PhotoCollection
+    from .media import PhotoCollection
     from .synthetic_data import validation_pairs
 
     photos = PhotoCollection(list(photo_dirs))

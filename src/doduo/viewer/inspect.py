@@ -2,13 +2,15 @@
 
 :func:`inspect_pair` runs a model once on (source, target) and returns a :class:`PairInspection`
 holding everything the viewer answers clicks from, in *input* pixels (the model's resolution
-policy is applied exactly as :meth:`doduo.base.CorrespondenceModel.flow` applies it).
+policy is applied exactly as :meth:`doduo.interface.CorrespondenceModel.flow` applies it).
 
-For a :class:`doduo.model.DoduoModel` (Doduo and the semantic soft-argmax baselines) the query
-grid is the network's 1/8 grid and the candidate sets are the semantic prior's kept targets with
-their final matching probabilities. Any other :class:`~doduo.base.CorrespondenceModel` gets a
-stride-1 "grid" (its dense flow) and no candidate sets. Point queries on the grid reproduce
-:meth:`~doduo.base.CorrespondenceModel.match` (see :mod:`doduo.viewer.query`).
+The pair runs through :meth:`~doduo.interface.CorrespondenceModel.predict_bidirectional` (one
+batched pass for Doduo, two :meth:`~doduo.interface.CorrespondenceModel.predict` calls by default).
+A result with a coarse flow (Doduo and the semantic soft-argmax baselines) gives the query grid:
+the network's 1/8 grid, and its ``matching`` the candidate sets (the semantic prior's kept targets
+with their final matching probabilities). A result without one gets a stride-1 "grid" (its dense
+flow) and no candidate sets. Point queries on the grid reproduce
+:meth:`~doduo.interface.CorrespondenceModel.match` (see :mod:`doduo.viewer.query`).
 """
 from __future__ import annotations
 
@@ -18,9 +20,8 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel, FlowResult
 from ..io import ImageLike, to_pair
-from ..model import DoduoModel
 from ..models.matching import Matching
 
 MAX_CANDIDATE_ENTRIES = 50_000_000  # kept (source cell, target cell) pairs held in memory
@@ -57,7 +58,7 @@ class PairInspection:
         confidence: [h, w] float32 max matching probability per source cell (1 without one).
         stride: input pixels per grid cell along (x, y).
         padding: ``grid_sample`` padding used to sample the grid ("border" or "zeros").
-        candidates: forward candidate sets, or None (no semantic prior / not a Doduo-type model).
+        candidates: forward candidate sets, or None (no semantic prior / no sparse matching).
         working_size: (H', W') the network ran at.
         model: the model's display name.
     """
@@ -106,47 +107,39 @@ def candidate_set(m: Optional[Matching]) -> Optional[CandidateSet]:
     return CandidateSet(offsets=offsets, cells=cells, prob=prob)
 
 
-@torch.no_grad()
-def _inspect_doduo(model: DoduoModel, a: torch.Tensor, b: torch.Tensor) -> PairInspection:
-    rf, rb = model.predict_bidirectional(a, b)  # input pixels; .matching holds the candidate sets
-    return PairInspection(
-        src=_u8(a), dst=_u8(b),
-        flow=rf.flow[0].float().cpu().numpy(), flow_bwd=rb.flow[0].float().cpu().numpy(),
-        grid_fwd=rf.flow_low[0].float().cpu().numpy(), grid_bwd=rb.flow_low[0].float().cpu().numpy(),
-        confidence=rf.confidence[0].float().clamp(0, 1).cpu().numpy(),
-        stride=(float(rf.stride[0]), float(rf.stride[1])), padding="border", candidates=candidate_set(rf.matching),
-        working_size=tuple(int(s) for s in rf.working_size), model=str(getattr(model, "name", type(model).__name__)),
-    )
+def _grid(res: FlowResult) -> tuple[np.ndarray, np.ndarray, tuple[float, float], str]:
+    """(grid flow [2, h, w], confidence [h, w], stride, padding) of one result, as its ``match`` samples them.
 
-
-@torch.no_grad()
-def _inspect_generic(model: CorrespondenceModel, a: torch.Tensor, b: torch.Tensor) -> PairInspection:
-    fwd, bwd = model.predict(a, b), model.predict(b, a)
-    flow = fwd.flow[0].float().cpu().numpy()  # [2, H, W]
-    conf = np.ones(flow.shape[1:], np.float32)
-    if fwd.confidence is not None and tuple(fwd.confidence.shape[-2:]) == flow.shape[1:]:
-        conf = fwd.confidence[0].float().clamp(0, 1).cpu().numpy()
-    back = bwd.flow[0].float().cpu().numpy()
-    return PairInspection(
-        src=_u8(a), dst=_u8(b), flow=flow, flow_bwd=back, grid_fwd=flow, grid_bwd=back, confidence=conf,
-        stride=(1.0, 1.0), padding="zeros", candidates=None,
-        working_size=tuple(int(s) for s in model.working_size(*a.shape[-2:])),
-        model=str(getattr(model, "name", type(model).__name__)),
-    )
+    The coarse flow (border padding, as the sparse path) when the result has one, else the dense
+    flow at stride 1 (zero padding, as the generic :meth:`~doduo.interface.CorrespondenceModel.match_from`).
+    """
+    coarse = res.coarse_flow is not None
+    grid = (res.coarse_flow if coarse else res.flow)[0].float().cpu().numpy()  # [2, h, w]
+    conf = np.ones(grid.shape[1:], np.float32)
+    if res.confidence is not None and tuple(res.confidence.shape[-2:]) == grid.shape[1:]:
+        conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()
+    stride = (float(res.stride[0]), float(res.stride[1])) if coarse else (1.0, 1.0)
+    return grid, conf, stride, "border" if coarse else "zeros"
 
 
 def inspect_pair(model: CorrespondenceModel, src: ImageLike, dst: ImageLike) -> PairInspection:
     """Run ``model`` once on the pair (both directions) and keep what the viewer needs.
 
     Args:
-        model: any :class:`~doduo.base.CorrespondenceModel`; a :class:`~doduo.model.DoduoModel`
-            also yields its 1/8 grid and semantic candidate sets.
+        model: any :class:`~doduo.interface.CorrespondenceModel`; one whose results carry a coarse
+            flow and a ``matching`` (Doduo) also yields its 1/8 grid and semantic candidate sets.
         src, dst: the two images (paths, PIL, arrays or tensors, same size; first of a batch).
     Returns:
         :class:`PairInspection` in input pixels.
     """
     a, b = to_pair(src, dst)
     a, b = a[:1], b[:1]  # [1, 3, H, W]
-    if isinstance(model, DoduoModel):
-        return _inspect_doduo(model, a, b)
-    return _inspect_generic(model, a, b)
+    with torch.no_grad():
+        rf, rb = model.predict_bidirectional(a, b)
+    grid_fwd, conf, stride, padding = _grid(rf)
+    grid_bwd = _grid(rb)[0]
+    return PairInspection(
+        src=_u8(a), dst=_u8(b), flow=rf.flow[0].float().cpu().numpy(), flow_bwd=rb.flow[0].float().cpu().numpy(),
+        grid_fwd=grid_fwd, grid_bwd=grid_bwd, confidence=conf, stride=stride, padding=padding,
+        candidates=candidate_set(rf.matching), working_size=tuple(int(s) for s in rf.working_size), model=str(model.name),
+    )

@@ -20,7 +20,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ..conventions import sample
+from ..conventions import full_to_low_coords, sample
 from .inspect import PairInspection
 
 MAX_POINTS = 10_000  # per request
@@ -73,7 +73,7 @@ class PointQuery:
         return p.astype(np.float32)
 
     def _grid_coords(self, p: torch.Tensor) -> torch.Tensor:
-        return (p + 0.5) / self._stride - 0.5  # [N, 2] grid coordinates
+        return full_to_low_coords(p, self._stride)  # [N, 2] grid coordinates
 
     def answer(self, points: np.ndarray) -> PointAnswers:
         """Match points [N, 2] (x, y, source pixels) from the cache."""

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 from ..io import ImageLike
 from .inspect import PairInspection, inspect_pair
 from .layers import Layers, data_url, encode, make_layers

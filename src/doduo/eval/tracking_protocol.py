@@ -13,7 +13,7 @@ from typing import Iterable, Iterator, Optional, Sequence
 
 import numpy as np
 
-from ..base import CorrespondenceModel
+from ..interface import CorrespondenceModel
 
 # forward-backward check: a point is occluded when its round trip misses by more than this many pixels
 # of a 256-px raster (TAP-Vid's evaluation raster; `doduo track` scales it with the video's longer side)

@@ -1,13 +1,14 @@
-"""Backbone registry: names, frozen builds, local weight files, clear errors, explicit download."""
+"""Backbone catalog: names, frozen builds, local weight files, clear errors, explicit download."""
 from __future__ import annotations
 
 import importlib.util
 import io
+import urllib.request
 
 import pytest
 import torch
 
-from doduo.backbones import MissingWeightsError, build_backbone, download, list_backbones, registry
+from doduo.backbones import MissingWeightsError, build_backbone, catalog, download, list_backbones
 
 
 def _random_weights(name: str, seed: int) -> dict[str, torch.Tensor]:
@@ -74,9 +75,9 @@ def test_download_is_explicit_and_checked(tmp_path, monkeypatch):
         urls.append(url)
         return io.BytesIO(buf.getvalue())
 
-    monkeypatch.setattr(registry.urllib.request, "urlopen", fake_urlopen)
+    monkeypatch.setattr(urllib.request, "urlopen", fake_urlopen)
     dest = download("dino_vits8", cache=tmp_path)
-    assert urls == [registry.DINO_URL] and dest == tmp_path / "dino_vits8.pth"
+    assert urls == [catalog.DINO_URL] and dest == tmp_path / "dino_vits8.pth"
     assert not list(tmp_path.glob("*.tmp"))
     assert torch.equal(build_backbone("dino_vits8", cache=tmp_path).cls_token, sd["cls_token"])
     with pytest.raises(ValueError, match="no online source"):

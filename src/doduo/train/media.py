@@ -1,7 +1,8 @@
-"""Frame sources for training: video files (OpenCV) and frame folders (YouTube-VOS layout).
+"""What training reads pictures from: video files (OpenCV), frame folders (YouTube-VOS layout), photo folders.
 
 A :class:`Clip` is one video: a name, a frame count, a frame rate and random access to RGB frames.
 :func:`discover_clips` turns the ``data.videos`` / ``data.frame_dirs`` config entries into clips.
+:class:`PhotoCollection` holds the photos that synthetic pairs are rendered from.
 """
 from __future__ import annotations
 

@@ -64,7 +64,7 @@ def read_mask(path: PathLike) -> np.ndarray:
 
 
 def write_sample(sample, folder: PathLike) -> dict:
-    """Write a benchmark sample (:class:`doduo.articulation.synthetic.ArticulationSample`) in the CLI's
+    """Write a benchmark sample (:class:`doduo.articulation.rendered_pairs.ArticulationSample`) in the CLI's
     file formats: ``src.png``, ``dst.png``, ``src_depth.png``, ``dst_depth.png`` (16-bit, mm),
     ``mask.png`` and ``gt.json`` (true joint, intrinsics, camera pose, joint states, engine). Returns the
     ``gt.json`` content."""

@@ -1,6 +1,6 @@
 """Inference benchmark: time, peak memory, FLOPs and machine-efficiency per resolution.
 
-Run: ``.venv/bin/python benchmarks/bench_inference.py [--sizes 256x256 480x848 1088x1920] [--out benchmarks/performance/performance_results.json]``
+Run: ``.venv/bin/python benchmarks/performance/bench_inference.py [--sizes 256x256 480x848 1088x1920] [--out benchmarks/performance/performance_results.json]``
 
 Each measurement runs in a fresh subprocess so its peak RSS is its own. Weights: the reference
 recipe in the official layout (DINO ViT-S/8 prior, as the authors' network), so the figures are
@@ -27,7 +27,7 @@ def recipe_net():
     from doduo.backbones.vit import build_dino_vits8
     from doduo.models.doduo_net import DoduoNet
 
-    sys.path.insert(0, str(HERE.parent / "tests"))
+    sys.path.insert(0, str(HERE.parents[1] / "tests"))
     from conftest import recipe_state_dict
 
     net = DoduoNet(build_dino_vits8())

@@ -1,8 +1,10 @@
-"""Atomic training checkpoints: model (trainable part), optimizer, scheduler, step, RNG, data position.
+"""The resume state of a training run (``last.pt``): trainable weights, optimizer, scheduler, step, RNG, data position.
 
-A checkpoint is written to a temporary file in the same folder and moved into place with
-``os.replace``, so a crash or a kill while writing never leaves a truncated ``last.pt``. Files are
-read back with ``torch.load(weights_only=True)``.
+Not an inference weights file (those are written by :mod:`doduo.train.release` through
+:mod:`doduo.weights`): ``last.pt`` holds everything a run needs to continue where it stopped. It is
+written to a temporary file in the same folder and moved into place with ``os.replace``, so a crash
+or a kill while writing never leaves a truncated ``last.pt``. Files are read back with
+``torch.load(weights_only=True)``; the weights go into the network through :func:`doduo.weights.load_into`.
 """
 from __future__ import annotations
 
@@ -16,14 +18,14 @@ import torch
 from torch import nn
 
 from ..atomic import atomic_write
-from ..checkpoint import CheckpointError
+from ..weights import PRIOR_PREFIX, load_into, trainable_state
+
+
+class ResumeStateError(ValueError):
+    """A ``last.pt`` that cannot be read or does not fit the run."""
+
 
 CKPT_NAME = "last.pt"
-
-
-def trainable_state(net: nn.Module, frozen_prefix: str = "dino.") -> dict[str, torch.Tensor]:
-    """The network's state dict without the frozen prior (rebuilt from its own weights at load)."""
-    return {k: v for k, v in net.state_dict().items() if not k.startswith(frozen_prefix)}
 
 
 def rng_state() -> dict[str, Any]:
@@ -74,30 +76,28 @@ def load_checkpoint(path: str | os.PathLike, net: nn.Module, optimizer: torch.op
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint at {path}; start without --resume")
     ckpt = read_checkpoint(path)
-    from ..checkpoint import load_into
-
-    load_into(net, ckpt["model"], path, strict_prior=False)  # every trainable tensor, names and shapes checked
+    load_into(net, ckpt["model"], path, optional=(PRIOR_PREFIX,))  # every trainable tensor, names and shapes checked
     try:
         optimizer.load_state_dict(ckpt["optimizer"])
         scheduler.load_state_dict(ckpt["scheduler"])
         set_rng_state(ckpt["rng"])
     except (KeyError, ValueError, RuntimeError, TypeError) as exc:
-        raise CheckpointError(f"checkpoint {path}: its optimizer / scheduler / RNG state does not fit this run "
+        raise ResumeStateError(f"checkpoint {path}: its optimizer / scheduler / RNG state does not fit this run "
                               f"({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
     return ckpt
 
 
 def read_checkpoint(path: str | os.PathLike) -> dict:
     """A training checkpoint (``torch.load(weights_only=True)``), its required entries checked; a damaged
-    or foreign file raises :class:`doduo.checkpoint.CheckpointError` naming it."""
+    or foreign file raises :class:`ResumeStateError` naming it."""
     path = Path(path)
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - truncated file, foreign pickle, code in the file
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(f"cannot read the training checkpoint {path} ({first}); it is damaged: restore it, "
+        raise ResumeStateError(f"cannot read the training checkpoint {path} ({first}); it is damaged: restore it, "
                               "or start the run afresh (--overwrite)") from None
     need = ("step", "model", "optimizer", "scheduler", "rng")
     if not isinstance(ckpt, dict) or any(k not in ckpt for k in need) or not isinstance(ckpt["model"], dict):
-        raise CheckpointError(f"{path} is not a doduo training checkpoint (needs {', '.join(need)})")
+        raise ResumeStateError(f"{path} is not a doduo training checkpoint (needs {', '.join(need)})")
     return ckpt

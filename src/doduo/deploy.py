@@ -19,7 +19,7 @@ from .model import DoduoModel
 
 
 class _FlowGraph(nn.Module):
-    """Graph-friendly wrapper: normalized images -> (flow [B, 2, H, W], flow_low [B, 2, h, w] in cells).
+    """Graph-friendly wrapper: normalized images -> (flow [B, 2, H, W], flow_cells [B, 2, h, w] in cells).
     """
 
     def __init__(self, net: nn.Module):
@@ -28,7 +28,7 @@ class _FlowGraph(nn.Module):
 
     def forward(self, src: torch.Tensor, dst: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         out = self.net(src, dst)
-        return out.flow, out.flow_low
+        return out.flow, out.flow_cells
 
 
 def export_model(model: DoduoModel, size: tuple[int, int], path: Union[str, os.PathLike], fmt: str = "onnx") -> Path:
@@ -57,7 +57,7 @@ def export_model(model: DoduoModel, size: tuple[int, int], path: Union[str, os.P
             if fmt == "torch":
                 torch.export.save(torch.export.export(graph, (x, y)), str(path))
             else:
-                torch.onnx.export(graph, (x, y), str(path), input_names=["src", "dst"], output_names=["flow", "flow_low"],
+                torch.onnx.export(graph, (x, y), str(path), input_names=["src", "dst"], output_names=["flow", "flow_cells"],
                                   opset_version=17, dynamo=False)
     finally:
         if old is not None:

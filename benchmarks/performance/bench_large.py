@@ -1,6 +1,6 @@
 """One pair at a large size: seconds and peak RSS (fp32 or bf16), without FLOP counting.
 
-Run: ``.venv/bin/python benchmarks/bench_large.py 1088 1920 [--bf16]``
+Run: ``.venv/bin/python benchmarks/performance/bench_large.py 1088 1920 [--bf16]``
 """
 from __future__ import annotations
 

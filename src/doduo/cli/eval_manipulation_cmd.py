@@ -1,24 +1,23 @@
-"""``doduo manipulate bench``: the simulated goal-conditioned manipulation benchmark (thin wrapper)."""
+"""``doduo eval manipulation``: the simulated goal-conditioned manipulation benchmark (thin wrapper)."""
 from __future__ import annotations
 
 import argparse
 import json
 from pathlib import Path
 
-from .common import device, positive_int
+from .common import DODUO_METHOD_HELP, add_model_options, method_options, positive_int
 
-DEFAULT_MODELS = "doduo,dinov2-softargmax,dis"
+DEFAULT_METHODS = ("doduo", "dinov2-softargmax", "dis")
 
 
-def register(subparsers) -> None:
-    """Add the ``manipulate`` command group."""
-    p = subparsers.add_parser("manipulate", help="goal-conditioned manipulation driven by dense correspondence")
-    sub = p.add_subparsers(dest="manipulate_command", metavar="SUBCOMMAND")
-    b = sub.add_parser("bench", help="MuJoCo benchmark: cloth, plush and peg insertion; prints successes per task")
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``manipulation`` to the ``eval`` group."""
+    b = sub.add_parser("manipulation", help="MuJoCo benchmark: cloth, plush and peg insertion; prints successes per task")
     b.add_argument("--task", default="all", help="cloth, plush, peg, a comma list, or all (default)")
     b.add_argument("--episodes", type=positive_int, default=10, help="episodes per task (default 10)")
-    b.add_argument("--models", default=DEFAULT_MODELS,
-                   help=f"comma list of registry names, checkpoint paths or 'oracle' (exact simulator flow); default {DEFAULT_MODELS}")
+    b.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS),
+                   help="registry names, weights files or 'oracle' (exact simulator flow); "
+                        f"default {' '.join(DEFAULT_METHODS)}")
     b.add_argument("--max-iters", type=positive_int, default=5, help="pick-and-place budget per episode (default 5)")
     b.add_argument("--size", type=positive_int, default=256, help="square image size of the camera (default 256)")
     b.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
@@ -26,10 +25,9 @@ def register(subparsers) -> None:
     b.add_argument("--quantile", type=float, default=0.9, help="displacement quantile for --rule largest (default 0.9)")
     b.add_argument("--json", dest="json_out", default=None, help="write the full report (settings, per-episode logs) here")
     b.add_argument("--gif-dir", default=None, help="write one rollout GIF and one H.264 MP4 per episode into this folder")
-    b.add_argument("--device", type=device, default="cpu")
     b.add_argument("--quiet", action="store_true", help="no per-episode lines")
+    add_model_options(b, model_help=DODUO_METHOD_HELP)
     b.set_defaults(func=_bench)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
 def _split(text: str) -> list[str]:
@@ -46,6 +44,7 @@ def _bench(args: argparse.Namespace) -> int:
             raise ValueError(f"unknown task {t!r}; choose from {', '.join(TASKS)} or all")
     if args.episodes < 1 or args.max_iters < 1:
         raise ValueError("--episodes and --max-iters must be at least 1")
+    methods, options = method_options(args, args.methods)
     config = PolicyConfig(selection=SelectionConfig(rule=args.rule, quantile=args.quantile))
 
     def progress(r) -> None:
@@ -54,9 +53,9 @@ def _bench(args: argparse.Namespace) -> int:
             print(f"{r.model:>20s} {r.task:>6s} ep {r.seed:3d}: {'success' if r.success else 'failure'} after "
                   f"{r.iterations} actions ({err}; {r.seconds:.1f} s)", flush=True)
 
-    report = run_benchmark(_split(args.models), tasks, episodes=args.episodes, max_iters=args.max_iters, seed=args.seed,
+    report = run_benchmark(methods, tasks, episodes=args.episodes, max_iters=args.max_iters, seed=args.seed,
                            size=args.size, config=config, gif_dir=Path(args.gif_dir) if args.gif_dir else None,
-                           device=args.device, progress=progress)
+                           device=args.device, options=options, progress=progress)
     print(f"engine: {report['settings']['engine']}")
     print(format_table(report))
     if args.json_out:

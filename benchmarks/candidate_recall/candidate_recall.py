@@ -2,9 +2,9 @@
 
 On the model-selection pairs (held-out photos only, never a benchmark), for each valid source cell of
 the 1/8 grid: is any kept candidate target cell within 1 cell (Chebyshev) of the true target? Printed
-per motion kind and candidate ratio; raw results beside this script (candidate_recall.json).
+per motion kind and candidate ratio; raw results beside this script (results.json).
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/candidate_recall.py --json benchmarks/candidate_recall.json
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/candidate_recall/candidate_recall.py --json benchmarks/candidate_recall/results.json
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from doduo.backbones import build_backbone
 from doduo.io import normalize
 from doduo.models.matching import row_threshold
 from doduo.train.config import SyntheticConfig
-from doduo.train.sources import PhotoCollection
+from doduo.train.media import PhotoCollection
 from doduo.train.synthetic import MotionRanges, flow_at_cells
 from doduo.train.synthetic_data import validation_pairs
 from doduo.train.validate import SELECTION_HOLDOUT_EVERY, SELECTION_PHOTO_DIRS, SELECTION_SIZE, SHIFT_RANGES

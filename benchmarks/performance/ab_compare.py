@@ -1,6 +1,6 @@
 """Interleaved A/B timing of two checkouts on one machine (before/after a change).
 
-Run: ``.venv/bin/python benchmarks/ab_compare.py --base REV [--sizes 256x256 480x848] [--rounds 4]``
+Run: ``.venv/bin/python benchmarks/performance/ab_compare.py --base REV [--sizes 256x256 480x848] [--rounds 4]``
 
 On a shared host the machine's speed drifts by tens of percent within minutes, so two benchmark
 runs made at different times cannot show a 5 % change. This script checks ``REV`` out into a
@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = HERE.parents[1]
 
 CHILD = r"""
 import json, sys, time, torch

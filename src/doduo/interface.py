@@ -1,8 +1,12 @@
 """The user-facing correspondence interface shared by Doduo and every baseline.
 
-A :class:`CorrespondenceModel` takes images in any supported form (see :mod:`doduo.io`), applies the
-resolution policy, calls the subclass's :meth:`CorrespondenceModel.predict_batch` at the working
-resolution and maps the result back to input pixels. Conventions: :mod:`doduo.conventions`.
+A :class:`CorrespondenceModel` is a ``torch.nn.Module`` that takes images in any supported form
+(see :mod:`doduo.io`), applies the resolution policy, calls the subclass's
+:meth:`CorrespondenceModel.predict_batch` at the working resolution and maps the result back to
+input pixels. Every method of the contract (``forward``/``flow``, ``predict``, ``match``,
+``match_frames``, ``match_frames_with_backward``, ``match_from``, ``predict_bidirectional``) has a
+correct generic default built on ``predict_batch``; Doduo overrides them with its fast paths.
+Conventions: :mod:`doduo.conventions`.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ from typing import Iterable, Iterator, Optional, Sequence
 import numpy as np
 import torch
 import torch.nn.functional as F
+from torch import nn
 
 from .conventions import full_to_low_coords, sample
 from .models.matching import Matching
@@ -33,7 +38,8 @@ class FlowResult:
 
     Attributes:
         flow: ``[B, 2, H, W]`` float32 flow in input pixels (x, y), ``target = source + flow``.
-        flow_low: ``[B, 2, h, w]`` flow on the model's coarse grid in *input* pixels, or None.
+        coarse_flow: ``[B, 2, h, w]`` flow on the model's coarse grid (one vector per grid cell,
+            ``stride`` input pixels apart) in *input* pixels, or None for models without a grid.
         confidence: ``[B, h, w]`` max matching probability per coarse cell (or ``[B, H, W]``), or None.
         candidate_mask: ``[B, h*w, h*w]`` bool, True = excluded candidate, only when requested.
         stride: input pixels per coarse cell along (x, y).
@@ -44,7 +50,7 @@ class FlowResult:
     """
 
     flow: torch.Tensor
-    flow_low: Optional[torch.Tensor] = None
+    coarse_flow: Optional[torch.Tensor] = None
     confidence: Optional[torch.Tensor] = None
     candidate_mask: Optional[torch.Tensor] = None
     stride: tuple[float, float] = (1.0, 1.0)
@@ -102,8 +108,14 @@ def check_finite(t: torch.Tensor, what: str) -> torch.Tensor:
     return t
 
 
-class CorrespondenceModel:
-    """Base class: input conversion, resolution policy, ``flow``/``predict``/``match``.
+class CorrespondenceModel(nn.Module):
+    """Base class (a ``torch.nn.Module``): input conversion, resolution policy and the whole contract.
+
+    Subclasses implement :meth:`predict_batch`; everything else has a correct generic default.
+    ``model(src, dst)`` (:meth:`forward`) is the dense flow, as :meth:`flow`. ``.to(device)``,
+    ``.eval()``, ``.train()``, ``state_dict()`` (a wrapped network's tensors under ``net.``) and
+    hooks behave as for any module; a model made by ``doduo.load`` is in eval mode, and
+    :meth:`predict`, :meth:`flow` and the ``match*`` methods run under ``torch.no_grad`` in either mode.
 
     Args:
         multiple: the working size must be a multiple of this (16 for Doduo, 1 for OpenCV flows).
@@ -117,9 +129,11 @@ class CorrespondenceModel:
             :class:`PixelBudgetWarning`. None or 0 = no budget (``doduo.load`` sets
             :data:`DEFAULT_MAX_PIXELS`).
 
-    ``min_pixels`` (a class or instance attribute, default 0) is the smallest working area: smaller
-    inputs run upscaled to it (Doduo sets it so that every coarse cell keeps at least two
-    semantic candidates).
+    The policy is held in the public attributes ``multiple``, ``resolution``, ``max_side`` and
+    ``max_pixels`` (callers may change ``max_side`` between calls, e.g. :func:`doduo.track.working_side`);
+    ``device`` is where inputs are sent; ``name`` is the display name. ``min_pixels`` (a class or
+    instance attribute, default 0) is the smallest working area: smaller inputs run upscaled to it
+    (Doduo sets it so that every coarse cell keeps at least two semantic candidates).
     """
 
     name: str = "model"
@@ -127,6 +141,7 @@ class CorrespondenceModel:
 
     def __init__(self, multiple: int = 1, resolution: Optional[Sequence[int]] = None, max_side: Optional[int] = None,
                  max_pixels: Optional[int] = None):
+        super().__init__()
         self.multiple = int(multiple)
         self.resolution = tuple(int(r) for r in resolution) if resolution is not None else None
         if self.resolution is not None and (len(self.resolution) != 2 or any(r % self.multiple or r <= 0 for r in self.resolution)):
@@ -138,11 +153,16 @@ class CorrespondenceModel:
         self.max_side = max_side
         self.max_pixels = int(max_pixels) if max_pixels else None
         self.device = torch.device("cpu")
+        self.train(False)  # an inference model: eval mode until a caller asks otherwise
+
+    def extra_repr(self) -> str:
+        return (f"name={self.name!r}, multiple={self.multiple}, resolution={self.resolution}, max_side={self.max_side}, "
+                f"max_pixels={self.max_pixels}, device={self.device}")
 
     # ----------------------------------------------------------------- to implement
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
         """Run at the working size: ``src``/``dst`` [B, 3, H, W] float in [0, 1] on ``self.device``."""
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must implement predict_batch(src, dst, with_mask)")
 
     # ----------------------------------------------------------------- policy
     def working_size(self, h: int, w: int) -> tuple[int, int]:
@@ -189,9 +209,21 @@ class CorrespondenceModel:
         return F.interpolate(x, size=size, mode="bilinear", align_corners=False, antialias=True)
 
     # ----------------------------------------------------------------- public API
+    def forward(self, src: ImageLike, dst: ImageLike) -> torch.Tensor:
+        """``model(src, dst)``: the dense flow ``[B, 2, H, W]`` in input pixels, equal to :meth:`flow`.
+
+        Unlike :meth:`flow` it runs in the caller's grad mode (as any module's ``forward``): wrap it in
+        ``torch.no_grad()`` for inference, or call :meth:`flow`.
+        """
+        return self._predict(src, dst).flow
+
     @torch.no_grad()
     def predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """Full output (flow, coarse flow, confidence, optional candidate mask) in input pixels."""
+        return self._predict(src, dst, with_mask)
+
+    def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
+        """:meth:`predict` in the caller's grad mode."""
         a, b = to_pair(src, dst)
         h, w = a.shape[-2:]
         size = self.plan(h, w)
@@ -208,14 +240,23 @@ class CorrespondenceModel:
             return res
         s = torch.tensor([sx, sy], device=res.flow.device).view(1, 2, 1, 1)
         res.flow = F.interpolate(res.flow, size=hw, mode="bilinear", align_corners=False).mul_(s)
-        if res.flow_low is not None:
-            res.flow_low = res.flow_low * s
+        if res.coarse_flow is not None:
+            res.coarse_flow = res.coarse_flow * s
         res.stride = (res.stride[0] * sx, res.stride[1] * sy)
         return res
 
     def flow(self, src: ImageLike, dst: ImageLike) -> torch.Tensor:
         """Dense flow ``[B, 2, H, W]`` float32 in input pixels (x, y); ``target = source + flow``."""
         return self.predict(src, dst).flow
+
+    @torch.no_grad()
+    def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
+        """Forward (src->dst) and backward (dst->src) results, in input pixels.
+
+        The default runs :meth:`predict` both ways; Doduo overrides it with one batched pass (its
+        transformer is symmetric in its two inputs) whose results also carry their ``matching``.
+        """
+        return self.predict(src, dst), self.predict(dst, src)
 
     @torch.no_grad()
     def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
@@ -289,10 +330,33 @@ class CorrespondenceModel:
         grid_conf = sample(c, q[None].to(c.device), mode="nearest")[0, :, 0].cpu()
         return grid_conf.clamp(0, 1)
 
-    def to(self, device) -> "CorrespondenceModel":
-        """Move to a device (no-op for CPU-only baselines); an unavailable device raises a ValueError."""
-        self.device = check_device(device)
+    # ----------------------------------------------------------------- devices
+    def to(self, *args, **kwargs) -> "CorrespondenceModel":
+        """Move to a device as ``nn.Module.to`` does (returns self; :attr:`device` follows).
+
+        An unavailable device raises a ValueError; dtypes other than float32 are refused (reduced
+        precision is the ``bf16`` option of ``doduo.load``).
+        """
+        try:
+            device, dtype, non_blocking, _ = torch._C._nn._parse_to(*args, **kwargs)
+        except (RuntimeError, TypeError) as exc:
+            if len(args) == 1 and not kwargs:
+                check_device(args[0])  # raises its one-line ValueError
+            raise ValueError(f"to() takes a device (e.g. 'cpu', 'cuda:0'): {str(exc).splitlines()[0]}") from None
+        if dtype is not None and dtype != torch.float32:
+            raise ValueError(f"{type(self).__name__} runs in float32, not {dtype}; for bfloat16 use doduo.load(..., bf16=True)")
+        dev = self.device if device is None else check_device(device)
+        super().to(dev, non_blocking=non_blocking)
+        self.device = dev
         return self
+
+    def cuda(self, device: "int | str | torch.device | None" = None) -> "CorrespondenceModel":
+        """:meth:`to` a CUDA device (``device``: an index, or None for the current one)."""
+        return self.to(torch.device("cuda", device) if isinstance(device, int) else (device or "cuda"))
+
+    def cpu(self) -> "CorrespondenceModel":
+        """:meth:`to` the CPU."""
+        return self.to("cpu")
 
 
 def check_device(device) -> torch.device:
@@ -301,11 +365,12 @@ def check_device(device) -> torch.device:
         dev = torch.device(device)
     except (RuntimeError, TypeError) as exc:
         raise ValueError(f"bad device {device!r} ({exc}); use e.g. cpu, cuda or cuda:0") from None
+    shown = str(dev)  # 'cuda:1' whether given as a string or a torch.device
     if dev.type == "cuda":
         if not torch.cuda.is_available():
-            raise ValueError(f"device {device!r}: CUDA is not available in this torch build or machine; use cpu")
+            raise ValueError(f"device {shown!r}: CUDA is not available in this torch build or machine; use cpu")
         if dev.index is not None and dev.index >= torch.cuda.device_count():
-            raise ValueError(f"device {device!r}: only {torch.cuda.device_count()} CUDA device(s); use cuda:0 ..")
+            raise ValueError(f"device {shown!r}: only {torch.cuda.device_count()} CUDA device(s); use cuda:0 ..")
     elif dev.type == "mps" and not (hasattr(torch.backends, "mps") and torch.backends.mps.is_available()):
-        raise ValueError(f"device {device!r}: MPS is not available here; use cpu")
+        raise ValueError(f"device {shown!r}: MPS is not available here; use cpu")
     return dev

@@ -23,7 +23,7 @@ A second table runs the motion cue alone on the other default training clips (no
 moving cameras among them) and reports the share of the crop it flags.
 
 Run (2-core CPU, about 6 minutes for 120 pairs):
-    OMP_NUM_THREADS=1 nice -n 19 .venv/bin/python benchmarks/segment_coverage.py --pairs 120
+    OMP_NUM_THREADS=1 nice -n 19 .venv/bin/python benchmarks/segment_coverage/segment_coverage.py --pairs 120
 """
 from __future__ import annotations
 
@@ -43,11 +43,11 @@ from doduo.train.config import DataConfig
 from doduo.train.data import PairDataset, apply_crop, one_hot_segments
 from doduo.train.motion import motion_segments, moving_mask
 from doduo.train.segment import FeatureSegmenter
-from doduo.train.sources import discover_clips
+from doduo.train.media import discover_clips
 from doduo.train.visible import select_segments
 
 VTEST = "/usr/share/doc/opencv-doc/examples/data/vtest.avi"
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SEED = 12345
 MAX_SEGMENTS = 32
 TOP_K = 2
@@ -283,10 +283,11 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--pairs", type=int, default=120)
     p.add_argument("--other-pairs", type=int, default=20, help="pairs per other clip (0 = skip that table)")
-    p.add_argument("--out", default=str(Path(__file__).with_suffix("")))
+    p.add_argument("--out", default=str(Path(__file__).with_name("results")),
+                   help="writes OUT.json and OUT.md (default: results beside this script)")
     args = p.parse_args()
     torch.set_num_threads(1)
-    command = "OMP_NUM_THREADS=1 nice -n 19 .venv/bin/python benchmarks/segment_coverage.py " + " ".join(sys.argv[1:])
+    command = "OMP_NUM_THREADS=1 nice -n 19 .venv/bin/python benchmarks/segment_coverage/segment_coverage.py " + " ".join(sys.argv[1:])
 
     def log(msg: str) -> None:
         print(msg, flush=True)

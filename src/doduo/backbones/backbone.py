@@ -1,9 +1,5 @@
-"""The interface every frozen semantic backbone implements, and where converted weights are cached."""
+"""The interface every frozen semantic backbone implements."""
 from __future__ import annotations
-
-import os
-from pathlib import Path
-from typing import Optional, Union
 
 import torch
 from torch import nn
@@ -41,14 +37,3 @@ class SemanticBackbone(nn.Module):
             p.requires_grad_(False)
         return self.eval()
 
-
-def cache_dir(path: Optional[Union[str, os.PathLike]] = None) -> Path:
-    """The doduo cache folder: ``path`` if given, else ``$DODUO_CACHE``, else ``~/.cache/doduo``."""
-    if path is not None:
-        return Path(path)
-    env = os.environ.get("DODUO_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "doduo"
-
-
-class MissingWeightsError(FileNotFoundError):
-    """Raised when a backbone's weights are not available locally; the message says how to get them."""

@@ -1,0 +1,60 @@
+"""``doduo eval articulation``: joint estimation on rendered MuJoCo scenes with ground truth, paper-style tables."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .articulation_cmd import add_joint_options
+from .common import (DODUO_METHOD_HELP, add_model_options, add_threads_option, apply_threads, method_options,
+                     positive_int)
+
+DEFAULT_METHODS = ("oracle", "doduo", "dinov2-softargmax", "dis")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``articulation`` to the ``eval`` group."""
+    b = sub.add_parser("articulation", help="joint estimation on rendered MuJoCo scenes with ground truth; "
+                       "prints the paper-style table")
+    b.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS),
+                   help="registry names, weights files or 'oracle' (true flow); unloadable models are skipped; "
+                        f"default {' '.join(DEFAULT_METHODS)}")
+    b.add_argument("--n", type=positive_int, default=30, help="number of pairs (cycling cabinet, laptop, drawer)")
+    b.add_argument("--size", type=positive_int, default=256, help="image side in pixels")
+    b.add_argument("--auto-mask", action="store_true", help="discover the moving part instead of the true mask")
+    add_threads_option(b)
+    b.add_argument("--progress", action="store_true")
+    b.add_argument("--json", help="write summaries and per-sample rows to this JSON file")
+    b.add_argument("--markdown", help="write the tables to this file")
+    b.add_argument("--merge", metavar="OLD.json", help="add or replace this run's methods in an earlier --json report "
+                   "made with the same settings (e.g. re-measure one model alone); the tables then show all methods")
+    add_joint_options(b, "known")
+    add_model_options(b, model_help=DODUO_METHOD_HELP)
+    b.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from doduo.articulation.benchmark import format_tables, run_benchmark
+    from doduo.articulation.report import header, make_report, merge_reports
+
+    apply_threads(args)
+    methods, options = method_options(args, args.methods)
+    old = json.loads(Path(args.merge).read_text()) if args.merge else None
+    if old is not None:
+        merge_reports(old, make_report({}, {}, vars(args)))  # other settings fail here, before the run
+    summaries, rows = run_benchmark(methods, n=args.n, seed=args.seed, size=args.size, device=args.device,
+                                    progress=args.progress, options=options, joint=args.joint, stride=args.stride,
+                                    threshold=args.threshold, auto_mask=args.auto_mask)
+    for name, s in summaries.items():
+        if "skipped" in s:
+            print(f"skipped {name}: {s['skipped']}")
+    report = make_report(summaries, rows, vars(args), {k: v for k, v in vars(args).items() if k != "func"})
+    if old is not None:
+        report = merge_reports(old, report)
+    table = format_tables(report["summaries"], header=header(report))
+    print(table)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=float))
+    if args.markdown:
+        Path(args.markdown).write_text(table + "\n")
+    return 0
