@@ -16,7 +16,7 @@ from doduo.baselines.opencv_flow import DISFlow
 from doduo.baselines.simple import ZeroFlow
 from doduo.cli import main
 from doduo.eval import runner
-from doduo.eval.protocol import ProtocolConfig, evaluate_video
+from doduo.eval.tapvid_protocol import ProtocolConfig, evaluate_video
 from doduo.eval.tapvid import prepare_video
 
 VEL = np.array([3.0, 2.0])  # px per frame at 128x128 (6, 4 px at 256x256)

@@ -103,6 +103,14 @@ def full_to_low_coords(points: torch.Tensor, factor: int = 8) -> torch.Tensor:
     return (points + 0.5) / factor - 0.5
 
 
+def outside_image(points, size):
+    """True where (x, y) ``points [..., 2]`` (numpy or torch) lie outside an image of ``size = (H, W)``:
+    pixel centres are at integers, so the image spans [-0.5, W - 0.5] x [-0.5, H - 0.5]."""
+    h, w = size[0], size[1]
+    x, y = points[..., 0], points[..., 1]
+    return (x < -0.5) | (x > w - 0.5) | (y < -0.5) | (y > h - 0.5)
+
+
 def grid_points(height: int, width: int, n: int) -> np.ndarray:
     """An n x n grid of query points ``[n*n, 2]`` (x, y): the centres of an n x n tiling of the image
     (in pixel coordinates, pixel centres at integers; the one grid of the package)."""

@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .conventions import full_to_low_coords, sample
+from .conventions import full_to_low_coords, outside_image, sample
 from .models.matching import Matching
 from .io import ImageLike, to_pair
 
@@ -85,7 +85,7 @@ def _points_tensor(points, size: Optional[Sequence[int]] = None) -> torch.Tensor
 def check_inside(p: torch.Tensor, size: Sequence[int]) -> None:
     """Raise a ValueError naming the first point [N, 2] outside an image of ``size = (H, W)``."""
     h, w = int(size[0]), int(size[1])
-    bad = (p[:, 0] < -0.5) | (p[:, 0] > w - 0.5) | (p[:, 1] < -0.5) | (p[:, 1] > h - 0.5)  # [N]
+    bad = outside_image(p, (h, w))  # [N]
     if bool(bad.any()):
         i = int(torch.nonzero(bad)[0, 0])
         x, y = (float(v) for v in p[i])
@@ -138,6 +138,8 @@ class CorrespondenceModel(nn.Module):
 
     name: str = "model"
     min_pixels: int = 0
+    # True when match / match_from sample a result's coarse_flow (border clamping) rather than its dense flow
+    matches_from_coarse_flow: bool = False
 
     def __init__(self, multiple: int = 1, resolution: Optional[Sequence[int]] = None, max_side: Optional[int] = None,
                  max_pixels: Optional[int] = None):
@@ -315,7 +317,7 @@ class CorrespondenceModel(nn.Module):
     def _match_from(self, result: FlowResult, p: torch.Tensor) -> MatchResult:
         """:meth:`match_from` without the bounds check (points outside are clamped to the border)."""
         flow = result.flow[:1]
-        f = sample(flow, p[None].to(flow.device), mode="bilinear")[0].cpu()  # [N, 2]
+        f = sample(flow, p[None].to(flow.device), mode="bilinear", padding="border")[0].cpu()  # [N, 2]
         conf = self._sample_confidence(result, p)
         return MatchResult(points=p + f, confidence=conf)
 

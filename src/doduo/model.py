@@ -149,8 +149,8 @@ class DoduoModel(CorrespondenceModel):
         Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
         :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
         """
-        if result.coarse_flow is None or result.confidence is None or self._learned_upsampling:
-            return super()._match_from(result, p)
+        if result.coarse_flow is None or result.confidence is None or not self.matches_from_coarse_flow:
+            return super()._match_from(result, p)  # the dense flow, border-clamped as the sparse path
         h, w = result.flow.shape[-2:]
         size = tuple(result.working_size) if result.working_size is not None else (h, w)
         dev = result.coarse_flow.device
@@ -185,6 +185,11 @@ class DoduoModel(CorrespondenceModel):
         p = _points_tensor(points, q.shape[-2:])
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames_with_backward") for f in frames), p,
                                     backward=True)
+
+    @property
+    def matches_from_coarse_flow(self) -> bool:
+        """The sparse path samples the 1/8 flow, unless a learned upsampler makes the dense flow differ from it."""
+        return not self._learned_upsampling
 
     @property
     def _learned_upsampling(self) -> bool:

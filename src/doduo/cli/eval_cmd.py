@@ -85,7 +85,7 @@ def _sidecars(out: str) -> list[Path]:
 
 def _tapvid(args: argparse.Namespace) -> int:
     from ..distributed import Group, device_for, world_from_env
-    from ..eval.protocol import ProtocolConfig
+    from ..eval.tapvid_protocol import ProtocolConfig
     from ..eval.runner import evaluate_shard, merge_shards, remove_prediction_parts, save_predictions, save_results
 
     if args.raster < 16:

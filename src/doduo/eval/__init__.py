@@ -2,7 +2,8 @@
 
 * :mod:`doduo.eval.metrics` — ``compute_tapvid_metrics`` (official semantics) and average distance.
 * :mod:`doduo.eval.tapvid` — TAP-Vid pickle readers, 256x256 convention, query sampling.
-* :mod:`doduo.eval.tracking_protocol` / :mod:`doduo.eval.protocol` — direct query-frame matching, occlusion.
+* :mod:`doduo.eval.tracking_protocol` — direct query-frame matching and honest occlusion (TAP-Vid and ``doduo track``).
+* :mod:`doduo.eval.tapvid_protocol` — the paper's TAP-Vid protocol on one video: which frames are scored, oracle/honest scores.
 * :mod:`doduo.eval.runner` — whole-dataset evaluation, resumable, in shards.
 * ``torchrun ... -m doduo eval tapvid`` — shards over processes and machines (:mod:`doduo.distributed`), merged on rank 0.
 * :mod:`doduo.eval.benchmarks` — Middlebury stereo, ViSP Castle-simu, photo stress set.

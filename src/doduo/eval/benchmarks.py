@@ -22,7 +22,7 @@ from ..interface import CorrespondenceModel
 from ..loading import load_model
 from .castle import castle_tapvid
 from .pairs import epe_scores, mean_of
-from .protocol import ProtocolConfig
+from .tapvid_protocol import ProtocolConfig
 from .runner import evaluate_tapvid
 from .stereo import evaluate_motorcycle
 from .stress import IMAGES, make_stress_set

@@ -3,7 +3,7 @@
 Besides the scores, the predictions themselves can be saved (``predictions_path``): one ``.npz``
 with, for every video ``NAME``, the arrays ``NAME/query_points``, ``NAME/tracks``,
 ``NAME/occluded``, ``NAME/visible``, ``NAME/confidence``, ``NAME/fb_error`` (TAP-Vid layout, see
-:func:`doduo.eval.protocol.prediction_arrays`), plus ``names`` (video order) and ``resolution``
+:func:`doduo.eval.tapvid_protocol.prediction_arrays`), plus ``names`` (video order) and ``resolution``
 (the raster ``(H, W)``). :func:`load_predictions` reads it back.
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ from tqdm.auto import tqdm
 from ..atomic import atomic_write
 from ..interface import CorrespondenceModel
 from .fingerprint import data_sha256, file_sha256, model_sha256
-from .protocol import ProtocolConfig, evaluate_video
+from .tapvid_protocol import ProtocolConfig, evaluate_video
 from .resume import ResumeFile, write_json_atomic
 from .tapvid import load_tapvid_pickle, prepare_video
 
@@ -201,7 +201,7 @@ def evaluate_tapvid(
 
     Returns:
         ``{"config": ..., "per_video": {name: scores}, "mean": scores}`` (see
-        :func:`doduo.eval.protocol.score_video` for the keys).
+        :func:`doduo.eval.tapvid_protocol.score_video` for the keys).
     """
     shard = evaluate_shard(model, data, config, resolution, resume_path, progress, model_name, max_videos,
                            predictions_path, resume_from=resume_from)

@@ -13,6 +13,7 @@ from typing import Iterable, Iterator, Optional, Sequence
 
 import numpy as np
 
+from ..conventions import outside_image
 from ..interface import CorrespondenceModel
 
 # forward-backward check: a point is occluded when its round trip misses by more than this many pixels
@@ -85,9 +86,7 @@ def predict_occlusion(
     Returns:
         ``[...]`` bool, True = predicted occluded. Points outside the frame are always occluded.
     """
-    h, w = size
-    x, y = points[..., 0], points[..., 1]
-    occ = (x < -0.5) | (x > w - 0.5) | (y < -0.5) | (y > h - 0.5)
+    occ = outside_image(points, size)
     if fb_threshold is not None:
         occ |= np.nan_to_num(fb_error, nan=0.0) > fb_threshold
     if conf_threshold is not None:

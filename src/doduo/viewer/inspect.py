@@ -107,19 +107,19 @@ def candidate_set(m: Optional[Matching]) -> Optional[CandidateSet]:
     return CandidateSet(offsets=offsets, cells=cells, prob=prob)
 
 
-def _grid(res: FlowResult) -> tuple[np.ndarray, np.ndarray, tuple[float, float], str]:
+def _grid(res: FlowResult, from_coarse: bool) -> tuple[np.ndarray, np.ndarray, tuple[float, float], str]:
     """(grid flow [2, h, w], confidence [h, w], stride, padding) of one result, as its ``match`` samples them.
 
-    The coarse flow (border padding, as the sparse path) when the result has one, else the dense
-    flow at stride 1 (zero padding, as the generic :meth:`~doduo.interface.CorrespondenceModel.match_from`).
+    The coarse flow when the model matches from it (``matches_from_coarse_flow``) and the result has
+    one, else the dense flow at stride 1; border clamping either way, as ``match``.
     """
-    coarse = res.coarse_flow is not None
+    coarse = from_coarse and res.coarse_flow is not None
     grid = (res.coarse_flow if coarse else res.flow)[0].float().cpu().numpy()  # [2, h, w]
     conf = np.ones(grid.shape[1:], np.float32)
     if res.confidence is not None and tuple(res.confidence.shape[-2:]) == grid.shape[1:]:
         conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()
     stride = (float(res.stride[0]), float(res.stride[1])) if coarse else (1.0, 1.0)
-    return grid, conf, stride, "border" if coarse else "zeros"
+    return grid, conf, stride, "border"
 
 
 def inspect_pair(model: CorrespondenceModel, src: ImageLike, dst: ImageLike) -> PairInspection:
@@ -136,8 +136,8 @@ def inspect_pair(model: CorrespondenceModel, src: ImageLike, dst: ImageLike) -> 
     a, b = a[:1], b[:1]  # [1, 3, H, W]
     with torch.no_grad():
         rf, rb = model.predict_bidirectional(a, b)
-    grid_fwd, conf, stride, padding = _grid(rf)
-    grid_bwd = _grid(rb)[0]
+    grid_fwd, conf, stride, padding = _grid(rf, model.matches_from_coarse_flow)
+    grid_bwd = _grid(rb, model.matches_from_coarse_flow)[0]
     return PairInspection(
         src=_u8(a), dst=_u8(b), flow=rf.flow[0].float().cpu().numpy(), flow_bwd=rb.flow[0].float().cpu().numpy(),
         grid_fwd=grid_fwd, grid_bwd=grid_bwd, confidence=conf, stride=stride, padding=padding,

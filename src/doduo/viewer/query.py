@@ -20,7 +20,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ..conventions import full_to_low_coords, sample
+from ..conventions import full_to_low_coords, outside_image, sample
 from .inspect import PairInspection
 
 MAX_POINTS = 10_000  # per request
@@ -65,7 +65,7 @@ class PointQuery:
         if not np.isfinite(p).all():
             raise ValueError("points must be finite numbers")
         h, w = self.insp.size
-        bad = (p[:, 0] < -0.5) | (p[:, 0] > w - 0.5) | (p[:, 1] < -0.5) | (p[:, 1] > h - 0.5)
+        bad = outside_image(p, (h, w))  # [N]
         if bad.any():
             x, y = p[np.argmax(bad)]
             raise ValueError(f"point ({x:g}, {y:g}) is outside the source image: x must be in [-0.5, {w - 0.5}], "
