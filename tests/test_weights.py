@@ -35,6 +35,20 @@ def test_write_then_read_is_equal(tmp_path):
     assert model.net.upsampler is not None and model.net.candidate_ratio == 0.25 and model.net.dino is None
 
 
+def test_written_files_get_the_umask_mode_not_the_writers_private_one(tmp_path):
+    """safetensors' save_file recreates its file as 0600; a released weights file must stay readable (umask)."""
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        path = write_weights(tmp_path / "w.safetensors", _net_state(), WeightsMeta(prior=None, candidate_ratio=0.25))
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    assert stat.S_IMODE((tmp_path / "w.json").stat().st_mode) == 0o644
+
+
 def test_files_of_the_previous_writer_still_read(tmp_path):
     """The metadata exactly as training wrote it before this module (`"format": "doduo-net/1"`)."""
     sd = _net_state("convex")

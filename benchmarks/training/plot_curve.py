@@ -1,7 +1,7 @@
 """Quality vs training compute of the default model's stage 3: the selection score of every scored
 weights file (a `doduo train validate --json` file) against stage-3 steps and CPU hours, and the
 training synthetic EPE of every run. Runs branch from each other (B from A's step 1500, C from B's
-final weights); steps and hours are counted along the branch that led to each file.
+final weights, D from C's final weights); steps and hours are counted along the branch that led to each file.
 
     .venv/bin/python benchmarks/training/plot_curve.py benchmarks/training/default_mixed_c/validation.json \
         -o benchmarks/training/default_mixed_c/curve.png
@@ -42,6 +42,7 @@ RUNS = {
     "A": Run(HERE / "default_mixed" / "metrics_a.csv", "runs/default_mixed/"),
     "B": Run(HERE / "default_mixed" / "metrics_b.csv", "runs/default_mixed_b/", "A", 1500),
     "C": Run(HERE / "default_mixed_c" / "metrics_c.csv", "runs/default_mixed_c/", "B", 2000),
+    "D": Run(HERE / "default_mixed_d" / "metrics_d.csv", "runs/default_mixed_d/", "C", 1750),  # + convex upsampler
 }
 STAGE2 = "runs/default_stage2/model.safetensors"  # where run A starts
 
@@ -92,7 +93,7 @@ def main() -> None:
         ax[0].plot(x, score, "o-", label=f"run {name}")
         for xi, hi, yi in zip(x, hours, score):
             ax[0].annotate(f"{hi:.1f} h", (xi, yi), textcoords="offset points", xytext=(2, 4), fontsize=6)
-    ax[0].set_xlabel("stage-3 steps (batch 2); labels: CPU hours (1 thread)")
+    ax[0].set_xlabel("steps after stage 2 (batch 2); labels: CPU hours (1 thread)")
     ax[0].set_ylabel("selection score (px, held-out photos)")
     ax[0].grid(alpha=0.3)
     ax[0].legend(fontsize=8)
@@ -103,7 +104,7 @@ def main() -> None:
         if keep.sum() >= k:
             ax[1].plot(st[keep][k - 1:] + origin(name)[0], np.convolve(e[keep], np.ones(k) / k, mode="valid"),
                        label=f"run {name}")
-    ax[1].set_xlabel("stage-3 steps")
+    ax[1].set_xlabel("steps after stage 2")
     ax[1].set_ylabel(f"training synthetic EPE (px, mean of {k} logged batches)")
     ax[1].grid(alpha=0.3)
     ax[1].legend(fontsize=8)
