@@ -15,7 +15,7 @@ def _run(args: argparse.Namespace) -> int:
         check_listen(args.host, args.port)  # before minutes of inference, not after
     apply_threads(args)
     model = load_model_from_args(args, max_side=args.max_side)
-    print(f"running {getattr(model, 'name', args.model)} on the pair (once) ...", file=sys.stderr)
+    print(f"running {model.name} on the pair (once) ...", file=sys.stderr)
     session = build_session(model, args.src, args.dst)
     print(f"inference took {session.inference_s:.1f} s", file=sys.stderr)
     if args.static:

@@ -41,7 +41,7 @@ def shift_epe(model, pairs) -> dict[str, float]:
     """Mean EPE (px) of ``model.flow`` on :func:`shift_pairs`, over source pixels whose target is inside."""
     errs = []
     for src, dst, (fx, fy) in pairs:
-        flow = model.flow(src, dst)[0].float().numpy()  # [2, h, w]
+        flow = model.flow(src, dst)[0].float().cpu().numpy()  # [2, h, w]
         h, w = flow.shape[1:]
         ys, xs = np.mgrid[0:h, 0:w]
         inside = (xs + fx >= 0) & (xs + fx < w) & (ys + fy >= 0) & (ys + fy < h)
@@ -62,7 +62,7 @@ SHIFT_RANGES = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0,
 
 def pair_epe(model, src: np.ndarray, dst: np.ndarray, flow: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """End-point errors (px) of ``model.flow(src, dst)`` against ``flow`` [H, W, 2] at ``valid`` pixels."""
-    pred = model.flow(src, dst)[0].float().numpy().transpose(1, 2, 0)  # [H, W, 2]
+    pred = model.flow(src, dst)[0].float().cpu().numpy().transpose(1, 2, 0)  # [H, W, 2]
     return np.linalg.norm(pred - flow, axis=-1)[valid]
 
 
