@@ -26,13 +26,14 @@ import doduo
 
 ROOT = Path(__file__).parents[1]
 WEIGHTS = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
-# measured for the shipped file (docs/training.md, model card: stage 4 run D), bound = measured value with
-# margin (stage 2 measured 5.11 px, 5 %, 5.13 px and 17.7 px on the same checks; the default before this
-# one, stage 3 run C, 1.87 px, 36 %, 1.73 px and 9.78 px: both fail every bound)
-IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 1.54, 1.7  # mean |flow| (px) of an identical 256x320 pair
-SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.39, 0.37  # share within 1 px of an 8-px shift (worst of x, y)
-STATIC_DRIFT = 1.31  # largest per-frame median drift (px at 384x288); the issue's target is 2 px
-EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.49, 9.7  # Motorcycle EPE (px) at 160x240
+# measured for the shipped file (docs/training.md, model card: stage 4 run E), bound = measured value with
+# margin (stage 2 measured 5.11 px, 5 %, 5.13 px and 17.7 px on the same checks and fails every bound; the
+# defaults before this one: run C 1.87 px, 36 %, 9.78 px fails the first two, run D 1.54 px, 39 %, 9.49 px
+# the shift bound; the sha256 test below catches any other swap)
+IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 1.51, 1.6  # mean |flow| (px) of an identical 256x320 pair
+SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.45, 0.42  # share within 1 px of an 8-px shift (worst of x, y)
+STATIC_DRIFT = 1.34  # largest per-frame median drift (px at 384x288); the issue's target is 2 px
+EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.62, 9.9  # Motorcycle EPE (px) at 160x240
 NOT_YET = "issue 12 target not reached by the shipped model (measured: {})"
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 

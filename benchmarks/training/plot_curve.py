@@ -1,7 +1,7 @@
 """Quality vs training compute of the default model's stage 3: the selection score of every scored
 weights file (a `doduo train validate --json` file) against stage-3 steps and CPU hours, and the
 training synthetic EPE of every run. Runs branch from each other (B from A's step 1500, C from B's
-final weights, D from C's final weights); steps and hours are counted along the branch that led to each file.
+final weights, D from C's, E from D's); steps and hours are counted along the branch that led to each file.
 
     .venv/bin/python benchmarks/training/plot_curve.py benchmarks/training/default_mixed_c/validation.json \
         -o benchmarks/training/default_mixed_c/curve.png
@@ -43,6 +43,7 @@ RUNS = {
     "B": Run(HERE / "default_mixed" / "metrics_b.csv", "runs/default_mixed_b/", "A", 1500),
     "C": Run(HERE / "default_mixed_c" / "metrics_c.csv", "runs/default_mixed_c/", "B", 2000),
     "D": Run(HERE / "default_mixed_d" / "metrics_d.csv", "runs/default_mixed_d/", "C", 1750),  # + convex upsampler
+    "E": Run(HERE / "default_mixed_e" / "metrics_e.csv", "runs/default_mixed_e/", "D", 1500),
 }
 STAGE2 = "runs/default_stage2/model.safetensors"  # where run A starts
 
