@@ -188,17 +188,13 @@ class DoduoModel(CorrespondenceModel):
 
     @property
     def matches_from_coarse_flow(self) -> bool:
-        """The sparse path samples the 1/8 flow, unless a learned upsampler makes the dense flow differ from it."""
-        return not self._learned_upsampling
-
-    @property
-    def _learned_upsampling(self) -> bool:
-        """True when the network upsamples the 1/8 flow with learned weights (the sparse path then needs the full flow)."""
-        return self.net.upsampler is not None
+        """The sparse path samples the 1/8 flow, unless a learned upsampler makes the dense flow differ from it
+        (then it needs the full-resolution flow)."""
+        return self.net.upsampler is None
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         h, w = q01.shape[-2:]
-        up = self._learned_upsampling
+        up = not self.matches_from_coarse_flow  # a learned upsampler: sample the full flow
         size = self.plan(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)

@@ -17,11 +17,5 @@ cp runs/default_mixed_d/metrics.csv $D/metrics_d.csv
 cp runs/default_mixed_d/config.yaml $D/config.yaml
 python benchmarks/training/plot_curve.py benchmarks/training/default_mixed_c/validation.json \
     benchmarks/training/default_mixed_c/validation_final.json $D/validation.json -o $D/curve.png
-doduo eval flow --methods doduo --json $D/bench_shipped.json --markdown $D/bench_shipped.md
-# the applications' doduo rows (MuJoCo) and the README pictures
-bash benchmarks/manipulation/run_doduo.sh
-B="doduo eval articulation --n 30 --seed 0 --threads 1"
-$B --methods doduo --merge benchmarks/articulation/bench.json --json benchmarks/articulation/bench.json --markdown benchmarks/articulation/bench.md
-$B --methods doduo --joint auto --auto-mask --merge benchmarks/articulation/auto.json --json benchmarks/articulation/auto.json \
-    --markdown benchmarks/articulation/auto.md
-python scripts/make_pictures.py --only flow track articulation manipulation --threads 1
+# the shipped model's benchmarks, the applications' doduo rows (MuJoCo) and the README pictures
+sh benchmarks/training/measure_shipped.sh $D

@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from torch import nn
 
 UPSAMPLERS = ("bilinear", "convex")
+UPSAMPLER_PREFIX = "upsampler."  # state-dict keys of the learned upsampler (DoduoNet.upsampler)
 
 
 def bilinear_logits(factor: int, floor: float = -30.0) -> torch.Tensor:

@@ -78,11 +78,12 @@ def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tup
     net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio,
                    upsampler=cfg.model.upsampler)
     if cfg.model.init:
+        from ..models.upsampler import UPSAMPLER_PREFIX
         from ..weights import PRIOR_PREFIX, load_into, read_weights
 
         sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
         load_into(net, {k: v for k, v in sd.items() if not k.startswith(PRIOR_PREFIX)}, cfg.model.init,
-                  optional=(PRIOR_PREFIX, "upsampler."))  # a learned upsampler added to weights trained without one starts as bilinear
+                  optional=(PRIOR_PREFIX, UPSAMPLER_PREFIX))  # a learned upsampler added to weights trained without one starts as bilinear
     return net, backbone
 
 

@@ -15,7 +15,7 @@ import torch
 
 from ..models.matching import check_ratio
 from ..models.network import STRIDE
-from ..models.upsampler import check_upsampler
+from ..models.upsampler import UPSAMPLER_PREFIX, check_upsampler
 
 FORMAT = "doduo-net/1"  # the schema version this doduo writes
 READ_FORMATS = (FORMAT,)  # the schema versions this doduo reads
@@ -118,7 +118,7 @@ class WeightsMeta:
         known = schema_fields()
         values = {k: config[k] for k in known if k in config}
         values.setdefault("prior", infer_prior(sd, config))
-        values.setdefault("upsampler", "convex" if any(k.startswith("upsampler.") for k in sd) else "bilinear")
+        values.setdefault("upsampler", "convex" if any(k.startswith(UPSAMPLER_PREFIX) for k in sd) else "bilinear")
         try:
             return cls(**values, extra={k: v for k, v in config.items() if k not in known})
         except WeightsError as exc:

@@ -11,11 +11,12 @@ from typing import Mapping, Union
 import torch
 from torch import nn
 
+from ..models.upsampler import UPSAMPLER_PREFIX
 from .meta import WeightsError
 
 PathLike = Union[str, os.PathLike]
 PRIOR_PREFIX = "dino."  # the frozen semantic prior's tensors (rebuilt from its own weights, never trained)
-KNOWN_ROOTS = ("unimatch.", PRIOR_PREFIX, "upsampler.")
+KNOWN_ROOTS = ("unimatch.", PRIOR_PREFIX, UPSAMPLER_PREFIX)
 WRAPPER_PREFIXES = ("module.", "model.", "net.", "doduo.", "_orig_mod.")
 
 
