@@ -70,15 +70,17 @@ def official_ckpt(tmp_path_factory, recipe_sd) -> Path:
 
 @pytest.fixture(scope="session")
 def loaded_model():
-    """``loaded_model(name)``: ``doduo.load(name)`` once per session (read-only use: tests must not change it)."""
+    """``loaded_model(name, **options)``: ``doduo.load(name, **options)`` once per session (read-only use: tests
+    must not change it)."""
     import doduo
 
     cache: dict = {}
 
-    def get(name: str):
-        if name not in cache:
-            cache[name] = doduo.load(name)
-        return cache[name]
+    def get(name: str, **options):
+        key = (name, tuple(sorted(options.items())))
+        if key not in cache:
+            cache[key] = doduo.load(name, **options)
+        return cache[key]
 
     return get
 

@@ -1,15 +1,16 @@
-"""The shipped default weights (``doduo.load()``), checked on real images: the file is the one the
-model card describes, and it reaches its measured figures on an identical pair, a known shift, a
-static camera and a real pair with ground truth.
+"""The shipped default (``doduo.load()``: the bundled weights, refined by DIS from the network's flow),
+checked on real images: the weights file is the one the model card describes, the network reaches its
+measured figures on an identical pair, a known shift, a static camera and a real pair with ground
+truth, and the default model reaches the targets of issue 12.
 
 Two kinds of bound:
-* regression bounds: the values measured for the shipped file (docs/training.md, model card) with
-  margin, so a swapped, damaged or retrained-worse weights file fails here (the previous default,
-  stage 2, fails every one of them);
-* the targets of issue 12 that any flow method passes (identity < 0.5 px, an 8-px shift within 1 px on
-  90 % of pixels, a static grid within 2 px): the static grid is reached (a plain test); the other two
-  are not yet, so they are ``xfail(strict=True)`` — they turn into failures the day a model reaches
-  them, to be made plain tests.
+* regression bounds of the **network** (``doduo.load(refine=None)``): the values measured for the
+  shipped file (docs/training.md, model card) with margin, so a swapped, damaged or retrained-worse
+  weights file fails here (the previous default, stage 2, fails every one of them);
+* the targets of issue 12 that any flow method passes, for the **default model** (network + refinement):
+  an identical pair gives mean |flow| < 0.5 px with >= 95 % of pixels within 1 px, an 8-px shift is
+  recovered within 1 px on >= 90 % of pixels, a static grid stays within 2 px; and its Motorcycle EPE
+  with margin. The network alone reaches only the static-grid target (measured values below).
 """
 from __future__ import annotations
 
@@ -30,18 +31,31 @@ WEIGHTS = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
 # margin (stage 2 measured 5.11 px, 5 %, 5.13 px and 17.7 px on the same checks and fails every bound; the
 # defaults before this one: run C 1.87 px, 36 %, 9.78 px fails the first two, run D 1.54 px, 39 %, 9.49 px
 # the shift bound; the sha256 test below catches any other swap)
-IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 1.51, 1.6  # mean |flow| (px) of an identical 256x320 pair
-SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.45, 0.42  # share within 1 px of an 8-px shift (worst of x, y)
-STATIC_DRIFT = 1.34  # largest per-frame median drift (px at 384x288); the issue's target is 2 px
-EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.62, 9.9  # Motorcycle EPE (px) at 160x240
-NOT_YET = "issue 12 target not reached by the shipped model (measured: {})"
+IDENTITY_MEAN, IDENTITY_MEAN_BOUND = 1.51, 1.6  # network: mean |flow| (px) of an identical 256x320 pair
+SHIFT_WITHIN_1, SHIFT_WITHIN_1_BOUND = 0.45, 0.42  # network: share within 1 px of an 8-px shift (worst of x, y)
+STATIC_DRIFT = 1.34  # network: largest per-frame median drift (px at 384x288); the issue's target is 2 px
+EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.62, 9.9  # network: Motorcycle EPE (px) at 160x240
+# the default model (network + DIS refinement), measured: identity 0.0 px (100 % within 1 px), the 8-px
+# shifts 99.8 / 99.1 % within 1 px, static drift <= 0.05 px, Motorcycle at 160x240 3.73 px
+REFINED_EPE_MOTORCYCLE_160, REFINED_EPE_MOTORCYCLE_160_BOUND = 3.73, 4.2
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 
 
 @pytest.fixture(scope="module")
 def model():
+    """The default model, as users get it."""
     torch.set_num_threads(max(1, torch.get_num_threads()))
     return doduo.load()
+
+
+@pytest.fixture(scope="module")
+def network(model):
+    """The shipped network alone (what ``doduo.load(refine=None)`` gives), the default model's base."""
+    from doduo.model import DoduoModel
+    from doduo.refine import RefinedModel
+
+    assert isinstance(model, RefinedModel) and isinstance(model.base, DoduoModel) and model.name == "doduo+dis"
+    return model.base
 
 
 def photo(size: tuple[int, int] = (256, 320)) -> np.ndarray:
@@ -93,35 +107,36 @@ def static_drifts(model) -> list[float]:
             for r in model.match_frames(frames[0], frames[1:], pts)]
 
 
-def test_identical_pair_regression(model):
-    assert identity_flow(model).mean() < IDENTITY_MEAN_BOUND
+def test_identical_pair_regression(network):
+    assert identity_flow(network).mean() < IDENTITY_MEAN_BOUND
 
 
-@pytest.mark.xfail(strict=True, reason=NOT_YET.format(f"mean |flow| {IDENTITY_MEAN} px"))
 def test_identical_pair_gives_zero_flow(model):
     mag = identity_flow(model)
     assert mag.mean() < 0.5 and (mag < 1.0).mean() >= 0.95
 
 
 @pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
-def test_eight_pixel_shift_regression(model, dx, dy):
-    assert (shift_errors(model, dx, dy) < 1.0).mean() > SHIFT_WITHIN_1_BOUND
+def test_eight_pixel_shift_regression(network, dx, dy):
+    assert (shift_errors(network, dx, dy) < 1.0).mean() > SHIFT_WITHIN_1_BOUND
 
 
-@pytest.mark.xfail(strict=True, reason=NOT_YET.format(f"{SHIFT_WITHIN_1:.0%} of pixels within 1 px"))
-def test_eight_pixel_shift_is_recovered(model):
-    assert (shift_errors(model, 8, 0) < 1.0).mean() >= 0.90
+@pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
+def test_eight_pixel_shift_is_recovered(model, dx, dy):
+    assert (shift_errors(model, dx, dy) < 1.0).mean() >= 0.90
 
 
 needs_vtest = pytest.mark.skipif(not VTEST.is_file(), reason="opencv-doc's vtest.avi not installed (scripts/setup.sh installs it)")
 
 
 @needs_vtest
-def test_grid_on_a_static_camera_stays_put(model):
-    assert max(static_drifts(model)) < 2.0  # the issue's target (measured: STATIC_DRIFT)
+@pytest.mark.parametrize("which", ["model", "network"])
+def test_grid_on_a_static_camera_stays_put(which, request):
+    assert max(static_drifts(request.getfixturevalue(which))) < 2.0  # the issue's target (network: STATIC_DRIFT)
 
 
-def test_motorcycle_accuracy_at_small_size(model):
+def test_motorcycle_accuracy_at_small_size(model, network):
     from doduo.eval.stereo import evaluate_motorcycle
 
-    assert evaluate_motorcycle(model, (160, 240))["epe"] < EPE_MOTORCYCLE_160_BOUND
+    assert evaluate_motorcycle(network, (160, 240))["epe"] < EPE_MOTORCYCLE_160_BOUND
+    assert evaluate_motorcycle(model, (160, 240))["epe"] < REFINED_EPE_MOTORCYCLE_160_BOUND

@@ -3,7 +3,8 @@
 A real photograph and a copy whose content moved by a known whole-pixel shift: every method gives
 the right shapes and values consistent with each other (``forward`` = ``flow``, ``match`` = the flow
 at the points, ...), and the flows that should recover the shift do (tolerances measured on these
-pairs: DIS and Farneback median error <= 0.04 px, Doduo 2.5 px, zero flow 5.8 px).
+pairs: DIS and Farneback median error <= 0.04 px, Doduo's network 2.5 px, the default Doduo (network + DIS
+refinement) 0.0 px, zero flow 5.8 px).
 """
 from __future__ import annotations
 
@@ -22,12 +23,16 @@ from doduo.models.doduo_net import DoduoNet
 from doduo.models.network import FlowNetwork, ImageState, NetOutput
 from doduo.models.semantic_flow import SemanticFlowNet
 
-OFFLINE = ["zero", "dis", "farneback", "dinov2-softargmax", "doduo"]
+# (name, doduo.load options, the model's display name, whether its result has the coarse grid)
+OFFLINE = {"zero": ("zero", {}, "zero", False), "dis": ("dis", {}, "dis", False), "farneback": ("farneback", {}, "farneback", False),
+           "dinov2-softargmax": ("dinov2-softargmax", {}, "dinov2-softargmax", True),
+           "doduo": ("doduo", {}, "doduo+dis", False), "doduo-network": ("doduo", {"refine": None}, "doduo", True)}
 SHIFT = (5, 3)  # (dx, dy): not whole 1/8 cells
 H, W = 96, 128  # multiples of 16: every model runs at the input size
 POINTS = torch.tensor([[40.0, 30.0], [64.0, 48.0], [90.0, 60.0], [50.0, 70.0]])  # interior, integer pixels
-# median |flow - SHIFT| in the interior must be below this (measured: dis 0.04, farneback 0.004, doduo 2.5)
-SHIFT_TOLERANCE = {"dis": 0.2, "farneback": 0.2, "doduo": 3.5}
+# median |flow - SHIFT| in the interior must be below this (measured: dis 0.04, farneback 0.004, doduo 0.0,
+# doduo's network 2.5)
+SHIFT_TOLERANCE = {"dis": 0.2, "farneback": 0.2, "doduo": 0.2, "doduo-network": 3.5}
 
 
 @pytest.fixture(scope="module")
@@ -47,10 +52,11 @@ def _interior_error(flow: torch.Tensor, shift) -> torch.Tensor:
 
 @pytest.mark.parametrize("name", OFFLINE)
 def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pair):
-    model = loaded_model(name)
+    load_name, options, shown, has_grid = OFFLINE[name]
+    model = loaded_model(load_name, **options)
     a, b = pair
     assert isinstance(model, CorrespondenceModel) and isinstance(model, nn.Module) and not model.training
-    assert model.name == name
+    assert model.name == shown
 
     flow = model.flow(a, b)  # [1, 2, H, W]
     assert flow.shape == (1, 2, H, W) and flow.dtype == torch.float32 and not flow.requires_grad
@@ -59,8 +65,7 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
 
     res = model.predict(a, b)
     assert isinstance(res, FlowResult) and torch.equal(res.flow, flow) and res.working_size == (H, W)
-    has_grid = res.coarse_flow is not None
-    assert has_grid == (name in ("dinov2-softargmax", "doduo"))
+    assert (res.coarse_flow is not None) == has_grid
     if has_grid:  # the 1/8 grid in input pixels, with its confidence and candidate matching
         assert res.coarse_flow.shape == (1, 2, H // 8, W // 8) and res.stride == (8.0, 8.0)
         assert res.confidence.shape == (1, H // 8, W // 8) and res.matching is not None
@@ -99,7 +104,10 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
 
 
 def test_loaded_model_is_a_module_with_the_networks_state(loaded_model):
-    model = loaded_model("doduo")
+    refined = loaded_model("doduo")
+    model = refined.base  # the default wraps the network's model in the DIS refinement, which has no tensors
+    assert refined.state_dict().keys() == {f"base.{k}" for k in model.state_dict()}
+    assert dict(refined.named_children()) == {"base": model}
     sd = model.state_dict()
     net_sd = model.net.state_dict()
     assert len(sd) == len(net_sd) > 0 and set(sd) == {f"net.{k}" for k in net_sd}

@@ -38,7 +38,8 @@ def test_every_model_builds_or_names_its_missing_weights(name, tmp_path, monkeyp
         assert "\n" not in str(err.value)
         return
     model = doduo.load(name)
-    assert isinstance(model, CorrespondenceModel) and model.name == name
+    # a name with a default refinement (doduo: DIS from the network's flow) says so in its display name
+    assert isinstance(model, CorrespondenceModel) and model.name == (f"{name}+{spec.refine}" if spec.refine else name)
     src, dst = _shifted_pair()
     with torch.no_grad():
         flow = model.flow(src, dst)[0, :, 32:-32, 32:-32]  # [2, h, w], away from the borders

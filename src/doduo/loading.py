@@ -5,20 +5,25 @@ from pathlib import Path
 from typing import Optional
 
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
-from .registry import DEFAULT_MODEL, MODELS, UnknownNameError, build, list_models
+from .refine import RefinedModel, make_refiner
+from .registry import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
+
+_NAME_DEFAULT = object()  # ``refine`` not given: the registered name's default
 
 
-def load_model(name_or_path: Optional[str] = None, device: str = "cpu", **options) -> CorrespondenceModel:
+def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_NAME_DEFAULT, **options) -> CorrespondenceModel:
     """See :func:`doduo.load`."""
     if name_or_path is None:
         name_or_path = DEFAULT_MODEL
     options.setdefault("max_pixels", DEFAULT_MAX_PIXELS)  # the pixel budget; max_pixels=None or 0 lifts it
     if str(name_or_path) in MODELS:
+        refiner = make_refiner(get_spec(str(name_or_path)).refine if refine is _NAME_DEFAULT else refine)
         model = build(str(name_or_path), device=device, **options)
     elif Path(name_or_path).exists():
         from .pretrained import model_from_file
 
+        refiner = make_refiner(None if refine is _NAME_DEFAULT else refine)
         model = model_from_file(name_or_path, device=device, **options)
     else:
         raise UnknownNameError(f"{name_or_path!r} is neither a model name ({', '.join(list_models())}) nor an existing file")
-    return model
+    return model if refiner is None else RefinedModel(model, refiner)

@@ -55,7 +55,7 @@ def weights_file(name: str) -> Optional[Path]:
 
 
 @register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior",
-                weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT")
+                weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis")
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = DEFAULT_SOURCE.locate()

@@ -131,10 +131,12 @@ class ModelSpec(Spec):
     Attributes:
         options: builder options this name fixes (e.g. which backbone).
         prior: the backbone whose weights the model also needs (named in listings), if any.
+        refine: the refinement :func:`doduo.load` applies by default (:mod:`doduo.refine`), if any.
     """
 
     options: dict = field(default_factory=dict)
     prior: Optional[str] = None
+    refine: Optional[str] = None
 
     def describe_weights(self) -> str:
         text = self.weights.describe(self.name)
@@ -161,7 +163,8 @@ DEFAULT_MODEL = "doduo"
 
 
 def register_model(name: str, description: str, **fields) -> Callable[[Callable], Callable]:
-    """Decorator: register a model builder as ``name`` (``fields``: ``weights``, ``license``, ``options``, ``prior``)."""
+    """Decorator: register a model builder as ``name`` (``fields``: ``weights``, ``license``, ``options``, ``prior``,
+    ``refine``)."""
     return MODELS.add(name, description, **fields)
 
 

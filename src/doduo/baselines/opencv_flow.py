@@ -16,7 +16,11 @@ from ..interface import CorrespondenceModel, FlowResult
 from ..registry import register_model
 
 
-def _to_gray_u8(batch: torch.Tensor) -> list[np.ndarray]:
+DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+               "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
+
+
+def to_gray_u8(batch: torch.Tensor) -> list[np.ndarray]:
     """[B, 3, H, W] float in [0, 1] -> B grayscale uint8 [H, W] arrays."""
     rgb = (batch.detach().clamp(0, 1) * 255.0).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 3]
     return [cv2.cvtColor(np.ascontiguousarray(im), cv2.COLOR_RGB2GRAY) for im in rgb]
@@ -33,7 +37,7 @@ class _OpenCVFlow(CorrespondenceModel):
         raise NotImplementedError
 
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
-        flows = [self._pair_flow(a, b) for a, b in zip(_to_gray_u8(src), _to_gray_u8(dst))]  # each [H, W, 2]
+        flows = [self._pair_flow(a, b) for a, b in zip(to_gray_u8(src), to_gray_u8(dst))]  # each [H, W, 2]
         flow = torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).float()  # [B, 2, H, W]
         return FlowResult(flow=flow.to(src.device))
 
@@ -49,17 +53,15 @@ class DISFlow(_OpenCVFlow):
     """
 
     name = "dis"
-    _PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
-                "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
 
     def __init__(self, device: str = "cpu", preset: str = "medium", **kwargs):
-        if preset not in self._PRESETS:
-            raise ValueError(f"unknown DIS preset {preset!r}; use one of {', '.join(self._PRESETS)}")
+        if preset not in DIS_PRESETS:
+            raise ValueError(f"unknown DIS preset {preset!r}; use one of {', '.join(DIS_PRESETS)}")
         super().__init__(device=device, **kwargs)
         self.preset = preset
 
     def _pair_flow(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        dis = cv2.DISOpticalFlow_create(self._PRESETS[self.preset])  # fresh object: no state between pairs
+        dis = cv2.DISOpticalFlow_create(DIS_PRESETS[self.preset])  # fresh object: no state between pairs
         return dis.calc(a, b, None)
 
 

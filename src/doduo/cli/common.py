@@ -75,7 +75,8 @@ DODUO_METHOD_HELP = ("the model the method 'doduo' of --methods stands for (a na
 
 
 def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) -> None:
-    """The options of every command that loads a model: --model, --resolution H W, --bf16, --device, --max-pixels.
+    """The options of every command that loads a model: --model, --resolution H W, --bf16, --device, --max-pixels,
+    --refine.
 
     :func:`load_model_from_args` loads the model they name; :func:`model_options` gives the
     :func:`doduo.load` options they set (for commands that load several methods).
@@ -90,6 +91,9 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--max-pixels", type=nonnegative_int, default=None,
                    help="pixel budget: downscale inputs whose working size exceeds this many pixels "
                         "(default 524288; 0 = no budget)")
+    g.add_argument("--refine", choices=("dis", "none"), default=None,
+                   help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
+                        "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
 
 
 def model_options(args: argparse.Namespace) -> dict:
@@ -101,6 +105,8 @@ def model_options(args: argparse.Namespace) -> dict:
         opts["max_pixels"] = args.max_pixels or None  # 0 = no budget
     if args.bf16:
         opts["bf16"] = True
+    if args.refine is not None:
+        opts["refine"] = None if args.refine == "none" else args.refine
     return opts
 
 

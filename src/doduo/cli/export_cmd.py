@@ -13,8 +13,10 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.bf16:
         raise ValueError("the exported graph runs in float32 (bf16 is an autocast of the eager model); drop --bf16")
+    if args.refine not in (None, "none"):
+        raise ValueError("the exported graph is the network; the DIS refinement runs in OpenCV on its output; drop --refine")
     size = tuple(args.resolution or DEFAULT_SIZE)
-    model = load_model_from_args(args)
+    model = load_model_from_args(args, refine="none")
     fmt = "torch" if args.output.endswith(".pt2") else "onnx"
     print(export_model(model, size, args.output, fmt))
     return 0

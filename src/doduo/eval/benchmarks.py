@@ -103,8 +103,10 @@ def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Se
 
 def model_label(name: str, options: Mapping[str, object]) -> str:
     """The results key of model ``name`` loaded with ``options``: ``"doduo"``, ``"doduo (bf16)"``,
-    ``"doduo (bf16, 256x320, max_pixels 0)"``."""
+    ``"doduo (bf16, 256x320, max_pixels 0)"``, ``"doduo (refine none)"``."""
     parts = ["bf16"] if options.get("bf16") else []
+    if "refine" in options:
+        parts.append(f"refine {options['refine'] or 'none'}")
     if options.get("resolution"):
         parts.append("x".join(str(int(v)) for v in options["resolution"]))
     if "max_pixels" in options:

@@ -27,8 +27,14 @@ def _update_tensor(h: "hashlib._Hash", name: str, t: torch.Tensor) -> None:
 
 
 def model_sha256(model: object) -> str:
-    """SHA-256 of a model's class and weights (its ``net``'s state dict; weightless models: the class alone)."""
+    """SHA-256 of a model's class and weights (its ``net``'s state dict; weightless models: the class alone).
+
+    A refined model (:class:`doduo.refine.RefinedModel`) hashes its refiner's settings and its base model.
+    """
     h = hashlib.sha256(f"{type(model).__module__}.{type(model).__qualname__}".encode())
+    base = getattr(model, "base", None)
+    if base is not None:
+        h.update(f"|{getattr(model, 'refiner', None)!r}|{model_sha256(base)}".encode())
     net = getattr(model, "net", None)
     if isinstance(net, torch.nn.Module):
         for name, t in net.state_dict().items():

@@ -1,0 +1,126 @@
+"""Pixel-precise flow: OpenCV's DIS started from another model's flow (``doduo.load(refine="dis")``).
+
+Doduo's flow is the expected position over semantic candidates on a 1/8 grid: it finds large,
+semantic displacements that coarse-to-fine optical flow misses, but it is not pixel-precise (an
+identical pair gives about 1.5 px of flow). OpenCV's Dense Inverse Search (DIS) is pixel-precise but
+loses large motions in its coarse-to-fine search. :class:`RefinedModel` runs the wrapped model, then
+DIS at the input resolution *initialised with that flow* (DIS takes an input flow as its starting
+point at the coarsest scale), followed by DIS's variational refinement. The network and its
+weights are unchanged; ``refine=None`` gives the network's own flow (the paper's method).
+
+The refinement and its settings were chosen on the selection set (:mod:`doduo.train.validate`)
+before any benchmark was run: see docs/training.md, "Refinement".
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import cv2
+import numpy as np
+import torch
+
+from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
+from .interface import CorrespondenceModel, FlowResult
+from .io import ImageLike, to_pair
+
+REFINERS = ("dis",)  # the values of doduo.load's ``refine`` option (besides None)
+
+
+@dataclass(frozen=True)
+class DISRefiner:
+    """OpenCV DIS from an initial flow.
+
+    Attributes:
+        preset: DIS preset (``'ultrafast'``, ``'fast'``, ``'medium'``).
+        variational_iterations: fixed-point iterations of DIS's variational refinement (preset: 5).
+        finest_scale, patch_size, patch_stride: DIS settings (None = the preset's: 1, 8, 3 for medium).
+    """
+
+    preset: str = "medium"
+    variational_iterations: int = 10
+    finest_scale: Optional[int] = None
+    patch_size: Optional[int] = None
+    patch_stride: Optional[int] = None
+
+    def __post_init__(self):
+        if self.preset not in DIS_PRESETS:
+            raise ValueError(f"unknown DIS preset {self.preset!r}; use one of {', '.join(DIS_PRESETS)}")
+        if not isinstance(self.variational_iterations, int) or self.variational_iterations < 0:
+            raise ValueError(f"variational_iterations must be a non-negative integer, got {self.variational_iterations!r}")
+        for name in ("finest_scale", "patch_size", "patch_stride"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or v < (0 if name == "finest_scale" else 1)):
+                raise ValueError(f"{name} must be None or a {'non-negative' if name == 'finest_scale' else 'positive'} integer, got {v!r}")
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
+        """Refine ``flow`` [H, W, 2] (x, y; ``target = source + flow``) of grayscale uint8 ``src``/``dst`` [H, W].
+
+        Returns the refined float32 flow [H, W, 2] in the same convention (OpenCV's is the same).
+        """
+        if src.shape != dst.shape or flow.shape != src.shape + (2,):
+            raise ValueError(f"refine: images {src.shape}, {dst.shape} and flow {flow.shape} must be [H, W] and [H, W, 2]")
+        dis = cv2.DISOpticalFlow_create(DIS_PRESETS[self.preset])  # fresh object: no state between pairs
+        dis.setVariationalRefinementIterations(self.variational_iterations)
+        if self.finest_scale is not None:
+            dis.setFinestScale(self.finest_scale)
+        if self.patch_size is not None:
+            dis.setPatchSize(self.patch_size)
+        if self.patch_stride is not None:
+            dis.setPatchStride(self.patch_stride)
+        init = np.array(flow, dtype=np.float32, order="C")  # a copy: DIS starts from it and writes its result into it
+        return dis.calc(src, dst, init)
+
+
+def make_refiner(refine: Optional[str]) -> Optional[DISRefiner]:
+    """The refiner that ``doduo.load``'s ``refine`` option names (None / ``"none"``: no refinement)."""
+    if refine is None or refine == "none":
+        return None
+    if refine == "dis":
+        return DISRefiner()
+    raise ValueError(f"unknown refine={refine!r}; use one of {', '.join(REFINERS)} or None")
+
+
+class RefinedModel(CorrespondenceModel):
+    """A model whose dense flow is refined by :class:`DISRefiner` at the input resolution.
+
+    ``base`` keeps its own resolution policy (working size, pixel budget); its flow, in input pixels,
+    starts DIS on the input images. The confidence, candidate mask and matching are the base's.
+    The sparse paths (``match``, ``match_frames``) sample the refined dense flow (the generic defaults).
+
+    Args:
+        base: the model to refine (e.g. :class:`doduo.model.DoduoModel`).
+        refiner: the refinement (default :class:`DISRefiner`'s defaults).
+    """
+
+    def __init__(self, base: CorrespondenceModel, refiner: Optional[DISRefiner] = None):
+        super().__init__(multiple=1)  # inputs reach the base unresized: it applies its own policy
+        self.base = base
+        self.refiner = refiner or DISRefiner()
+        self.name = f"{base.name}+dis"
+        self.device = base.device
+
+    def extra_repr(self) -> str:
+        return f"name={self.name!r}, refiner={self.refiner}"
+
+    def to(self, *args, **kwargs) -> "RefinedModel":
+        self.base.to(*args, **kwargs)
+        return super().to(*args, **kwargs)
+
+    def _refined(self, res: FlowResult, src: torch.Tensor, dst: torch.Tensor) -> FlowResult:
+        """``res`` with its flow [B, 2, H, W] refined on ``src``/``dst`` [B, 3, H, W] (coarse flow dropped)."""
+        init = res.flow.float().permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 2]
+        flows = [self.refiner(a, b, f) for a, b, f in zip(to_gray_u8(src), to_gray_u8(dst), init)]  # each [H, W, 2]
+        flow = torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).to(res.flow.device)  # [B, 2, H, W]
+        return FlowResult(flow=flow, confidence=res.confidence, candidate_mask=res.candidate_mask, stride=res.stride,
+                          matching=res.matching, working_size=res.working_size)
+
+    def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
+        return self._refined(self.base.predict(src, dst, with_mask=with_mask), src, dst)
+
+    @torch.no_grad()
+    def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
+        """Both directions from the base's :meth:`predict_bidirectional` (one batched pass for Doduo), each refined."""
+        a, b = to_pair(src, dst)
+        fwd, bwd = self.base.predict_bidirectional(a, b)
+        return self._refined(fwd, a, b), self._refined(bwd, b, a)

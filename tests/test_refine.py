@@ -1,0 +1,106 @@
+"""The DIS refinement (``doduo.load(refine="dis")``, the default of ``doduo``): it starts from the model's
+flow, corrects a coarse flow to the pixel, keeps the interface's contract and is named, loaded and
+refused as documented."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from skimage.data import coffee
+
+from fakes import FixedFlowModel
+
+import doduo
+from doduo.eval.fingerprint import model_sha256
+from doduo.model import DoduoModel
+from doduo.refine import DISRefiner, RefinedModel, make_refiner
+
+H, W, SHIFT = 96, 160, 80  # half the width: DIS alone loses it (measured median error 32 px)
+
+
+def shifted_gray() -> tuple[np.ndarray, np.ndarray]:
+    """Grayscale uint8 [H, W] pair whose content moves by +SHIFT px in x (a source pixel x is at x + SHIFT)."""
+    img = cv2.cvtColor(coffee(), cv2.COLOR_RGB2GRAY)
+    return (np.ascontiguousarray(img[100:100 + H, 250:250 + W]),
+            np.ascontiguousarray(img[100:100 + H, 250 - SHIFT:250 - SHIFT + W]))
+
+
+def inner_error(flow: np.ndarray) -> np.ndarray:
+    """|flow - (SHIFT, 0)| [h, w] on source pixels whose target is inside, away from the borders."""
+    inner = flow[16:-16, 8:W - SHIFT - 8]  # [h, w, 2]
+    return np.hypot(inner[..., 0] - SHIFT, inner[..., 1])
+
+
+def test_a_coarse_flow_is_refined_to_the_pixel_where_dis_alone_fails():
+    a, b = shifted_gray()
+    alone = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(a, b, None)
+    assert np.median(inner_error(alone)) > 10  # the motion is too large for DIS's coarse-to-fine search
+    coarse = np.zeros((H, W, 2), np.float32)
+    coarse[..., 0], coarse[..., 1] = SHIFT + 5, -4  # off by (5, -4) px: what a 1/8-grid flow gets wrong
+    refined = DISRefiner()(a, b, coarse)
+    assert refined.shape == (H, W, 2) and refined.dtype == np.float32
+    assert np.median(inner_error(refined)) < 0.05 and (inner_error(refined) < 1).mean() > 0.95
+    assert coarse[0, 0, 0] == SHIFT + 5  # the caller's flow is not overwritten
+
+
+def test_refiner_settings_and_inputs_are_checked():
+    a, b = shifted_gray()
+    with pytest.raises(ValueError, match="must be"):
+        DISRefiner()(a, b[:, :-1], np.zeros((H, W, 2), np.float32))
+    with pytest.raises(ValueError, match="must be"):
+        DISRefiner()(a, b, np.zeros((H, W, 3), np.float32))
+    for bad in ({"preset": "fine"}, {"variational_iterations": -1}, {"patch_size": 0}, {"finest_scale": 1.5}):
+        with pytest.raises(ValueError) as exc:
+            DISRefiner(**bad)
+        assert "\n" not in str(exc.value)
+    assert make_refiner(None) is None and make_refiner("none") is None and make_refiner("dis") == DISRefiner()
+    with pytest.raises(ValueError, match="unknown refine='fine'; use one of dis"):
+        make_refiner("fine")
+
+
+def test_refined_model_is_dis_from_the_base_flow():
+    base = FixedFlowModel((SHIFT + 5.0, -4.0))  # a constant coarse guess
+    model = RefinedModel(base)
+    a, b = (np.repeat(x[..., None], 3, axis=2) for x in shifted_gray())  # RGB copies of the gray pair
+    res = model.predict(a, b)
+    want = DISRefiner()(*shifted_gray(), np.broadcast_to(np.array([SHIFT + 5.0, -4.0], np.float32), (H, W, 2)))
+    np.testing.assert_allclose(res.flow[0].permute(1, 2, 0).numpy(), want, atol=1e-5)
+    assert np.median(inner_error(want)) < 0.05
+    assert model.name == f"{base.name}+dis" and res.coarse_flow is None  # the coarse flow is not the refined one's
+    fwd, bwd = model.predict_bidirectional(a, b)
+    torch.testing.assert_close(fwd.flow, res.flow)
+    torch.testing.assert_close(bwd.flow, model.flow(b, a))
+    m = model.match(a, b, [[20.0, 40.0]])
+    assert abs(float(m.points[0, 0]) - (20 + SHIFT)) < 0.1 and abs(float(m.points[0, 1]) - 40) < 0.1
+
+
+def test_fingerprint_tells_refined_models_apart():
+    base = FixedFlowModel((1.0, 0.0))
+    refined, other = RefinedModel(base), RefinedModel(base, DISRefiner(variational_iterations=0))
+    assert len({model_sha256(base), model_sha256(refined), model_sha256(other)}) == 3
+    assert model_sha256(refined) == model_sha256(RefinedModel(FixedFlowModel((1.0, 0.0))))
+
+
+def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
+    default = loaded_model("doduo")
+    assert isinstance(default, RefinedModel) and default.refiner == DISRefiner() and isinstance(default.base, DoduoModel)
+    network = loaded_model("doduo", refine=None)
+    assert isinstance(network, DoduoModel) and network.name == "doduo"
+    assert not isinstance(loaded_model("dis"), RefinedModel)
+    from doduo.pretrained import bundled_weights
+
+    assert isinstance(doduo.load(str(bundled_weights())), DoduoModel)  # a weights file: the network's own flow
+    assert isinstance(doduo.load("farneback", refine="dis"), RefinedModel)  # any model can be refined
+    with pytest.raises(ValueError, match="unknown refine='yes'"):
+        doduo.load("doduo", refine="yes")
+
+
+def test_cli_refine_option(tmp_path, capsys):
+    from doduo.cli import main
+
+    assert main(["export", "-o", str(tmp_path / "net.onnx"), "--refine", "dis"]) == 1
+    assert "drop --refine" in capsys.readouterr().err and not (tmp_path / "net.onnx").exists()
+    with pytest.raises(SystemExit):
+        main(["match", "a.png", "b.png", "-o", str(tmp_path / "out"), "--refine", "fine"])
+    assert "invalid choice: 'fine'" in capsys.readouterr().err
