@@ -104,3 +104,16 @@ def test_cli_refine_option(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["match", "a.png", "b.png", "-o", str(tmp_path / "out"), "--refine", "fine"])
     assert "invalid choice: 'fine'" in capsys.readouterr().err
+
+
+def test_refined_model_keeps_its_own_resolution_policy():
+    """A tracker's ``max_side`` (set on the model it is given) bounds the refined model's work in every path."""
+    model = RefinedModel(FixedFlowModel((SHIFT / 2 + 3.0, -2.0)))  # a guess in working pixels of the half size
+    a, b = (np.repeat(x[..., None], 3, axis=2) for x in shifted_gray())
+    model.max_side = W // 2
+    fwd, bwd = model.predict_bidirectional(a, b)
+    assert fwd.working_size == bwd.working_size == (H // 2, W // 2) and fwd.flow.shape == (1, 2, H, W)
+    assert model.predict(a, b).working_size == (H // 2, W // 2)
+    (there, back), = model.match_frames_with_backward(a, [b], [[20.0, 40.0]])
+    assert abs(float(there.points[0, 0]) - (20 + SHIFT)) < 1.0
+    torch.testing.assert_close(back.points, model.match(b, a, there.points).points, atol=1e-3, rtol=0)

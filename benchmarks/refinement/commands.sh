@@ -10,3 +10,5 @@ PATH=.venv/bin:$PATH
 python $D/select_refinement.py --json $D/selection.json | tee $D/selection.log
 doduo eval flow --methods doduo dis farneback --json $D/bench.json --markdown $D/bench.md
 doduo eval flow --methods doduo --refine none --append --json $D/bench.json --markdown $D/bench.md
+# the default model's flow row again (bench_shipped.*), its application rows (MuJoCo) and the README pictures
+sh benchmarks/training/measure_shipped.sh $D

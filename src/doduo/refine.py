@@ -14,15 +14,15 @@ before any benchmark was run: see docs/training.md, "Refinement".
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Iterable, Iterator, Optional
 
 import cv2
 import numpy as np
 import torch
 
 from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
-from .interface import CorrespondenceModel, FlowResult
-from .io import ImageLike, to_pair
+from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, single_pair
+from .io import ImageLike, to_batch, to_pair
 
 REFINERS = ("dis",)  # the values of doduo.load's ``refine`` option (besides None)
 
@@ -122,5 +122,25 @@ class RefinedModel(CorrespondenceModel):
     def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
         """Both directions from the base's :meth:`predict_bidirectional` (one batched pass for Doduo), each refined."""
         a, b = to_pair(src, dst)
+        h, w = a.shape[-2:]
+        size = self.plan(h, w)  # this model's policy (e.g. a tracker's max_side), then the base's own
+        a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         fwd, bwd = self.base.predict_bidirectional(a, b)
-        return self._refined(fwd, a, b), self._refined(bwd, b, a)
+        results = (self._rescale(self._refined(fwd, a, b), (h, w), size), self._rescale(self._refined(bwd, b, a), (h, w), size))
+        for r in results:
+            r.working_size = size
+        return results
+
+    def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
+                                   points) -> Iterator[tuple[MatchResult, MatchResult]]:
+        """``(forward, backward)`` per frame from one :meth:`predict_bidirectional` per (query, frame) pair.
+
+        The same matches as the generic default (forward at the points, backward at the forward
+        predictions, clamped to the border) with half the base's work: one batched pass for both directions.
+        """
+        q = single_pair(to_batch(query), "match_frames_with_backward")
+        p = _points_tensor(points, q.shape[-2:])
+        for frame in frames:
+            fwd, bwd = self.predict_bidirectional(q, single_pair(to_batch(frame), "match_frames_with_backward"))
+            there = self._match_from(fwd, p)
+            yield there, self._match_from(bwd, there.points)
