@@ -88,6 +88,9 @@ def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     network = loaded_model("doduo", refine=None)
     assert isinstance(network, DoduoModel) and network.name == "doduo"
     assert not isinstance(loaded_model("dis"), RefinedModel)
+    img = np.ascontiguousarray(coffee()[:100, :130])  # not multiples of 16: the network runs resized
+    res = default.predict(img, img)
+    assert res.flow.shape == (1, 2, 100, 130) and res.working_size == network.predict(img, img).working_size == (96, 128)
     from doduo.pretrained import bundled_weights
 
     assert isinstance(doduo.load(str(bundled_weights())), DoduoModel)  # a weights file: the network's own flow

@@ -46,7 +46,7 @@ class FlowResult:
         matching: the sparse candidate matching at the working resolution
             (:class:`doduo.models.matching.Matching`: candidate indices, probabilities, kept flags),
             for models with a semantic candidate set; None otherwise.
-        working_size: the (H, W) the model ran at.
+        working_size: the (H, W) the model ran at (a refined model's: its network's, as its candidate grid).
     """
 
     flow: torch.Tensor
@@ -232,7 +232,7 @@ class CorrespondenceModel(nn.Module):
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         res = self._rescale(self.predict_batch(a, b, with_mask=with_mask), (h, w), size)
         res.flow = check_finite(res.flow.float(), f"{self.name}'s flow")
-        res.working_size = size
+        res.working_size = res.working_size or size  # a wrapper's result keeps its network's
         return res
 
     def _rescale(self, res: FlowResult, hw: tuple[int, int], size: tuple[int, int]) -> FlowResult:

@@ -85,7 +85,8 @@ class RefinedModel(CorrespondenceModel):
     """A model whose dense flow is refined by :class:`DISRefiner` at the input resolution.
 
     ``base`` keeps its own resolution policy (working size, pixel budget); its flow, in input pixels,
-    starts DIS on the input images. The confidence, candidate mask and matching are the base's.
+    starts DIS on the input images. The confidence, candidate mask, matching and ``working_size`` of a
+    result are the base's (the network's grid).
     The sparse paths (``match``, ``match_frames``) sample the refined dense flow (the generic defaults).
 
     Args:
@@ -126,10 +127,7 @@ class RefinedModel(CorrespondenceModel):
         size = self.plan(h, w)  # this model's policy (e.g. a tracker's max_side), then the base's own
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         fwd, bwd = self.base.predict_bidirectional(a, b)
-        results = (self._rescale(self._refined(fwd, a, b), (h, w), size), self._rescale(self._refined(bwd, b, a), (h, w), size))
-        for r in results:
-            r.working_size = size
-        return results
+        return self._rescale(self._refined(fwd, a, b), (h, w), size), self._rescale(self._refined(bwd, b, a), (h, w), size)
 
     def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
                                    points) -> Iterator[tuple[MatchResult, MatchResult]]:
