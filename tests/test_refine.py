@@ -120,3 +120,19 @@ def test_refined_model_keeps_its_own_resolution_policy():
     (there, back), = model.match_frames_with_backward(a, [b], [[20.0, 40.0]])
     assert abs(float(there.points[0, 0]) - (20 + SHIFT)) < 1.0
     torch.testing.assert_close(back.points, model.match(b, a, there.points).points, atol=1e-3, rtol=0)
+
+
+def test_frames_path_equals_the_pair_path(loaded_model):
+    """``predict_frames_bidirectional`` (the query encoded once) gives each pair's ``predict_bidirectional``."""
+    img = cv2.resize(coffee(), (160, 128), interpolation=cv2.INTER_AREA)
+    frames = [np.roll(img, (3, 5), axis=(0, 1)), np.roll(img, (-4, 9), axis=(0, 1))]
+    for model in (loaded_model("doduo"), loaded_model("doduo", refine=None)):
+        many = list(model.predict_frames_bidirectional(img, frames))
+        assert len(many) == 2
+        for (fwd, bwd), frame in zip(many, frames):
+            one_fwd, one_bwd = model.predict_bidirectional(img, frame)
+            torch.testing.assert_close(fwd.flow, one_fwd.flow, atol=2e-3, rtol=0)
+            torch.testing.assert_close(bwd.flow, one_bwd.flow, atol=2e-3, rtol=0)
+            assert fwd.working_size == one_fwd.working_size == (128, 160)
+    with pytest.raises(ValueError, match="differs from the query"):
+        list(loaded_model("doduo").predict_frames_bidirectional(img, [img[:64]]))

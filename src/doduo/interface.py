@@ -260,6 +260,14 @@ class CorrespondenceModel(nn.Module):
         """
         return self.predict(src, dst), self.predict(dst, src)
 
+    def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """:meth:`predict_bidirectional` of ``query`` with every frame, in order (models reuse the query's work).
+
+        Yields ``(forward, backward)`` per frame: query -> frame and frame -> query, in input pixels.
+        """
+        for frame in frames:
+            yield self.predict_bidirectional(query, frame)
+
     @torch.no_grad()
     def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
         """Match query points [N, 2] (x, y, source pixels) -> target points [N, 2] and confidence [N].

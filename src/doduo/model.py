@@ -115,6 +115,28 @@ class DoduoModel(CorrespondenceModel):
             r.working_size = size
         return results
 
+    @torch.no_grad()
+    def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """:meth:`predict_bidirectional` of ``query`` with each frame; the query is encoded once.
+
+        Equal (to float rounding) to calling :meth:`predict_bidirectional` per frame.
+        """
+        q = single_pair(to_batch(query), "predict_frames_bidirectional")
+        h, w = q.shape[-2:]
+        size = self.plan(h, w)
+        qs = self._encode(self._resize(q, size).to(self.device))
+        for frame in frames:
+            f = single_pair(to_batch(frame), "predict_frames_bidirectional")
+            if tuple(f.shape[-2:]) != (h, w):
+                raise ValueError(f"frame size {tuple(f.shape[-2:])} differs from the query frame's {(h, w)}")
+            fs = self._encode(self._resize(f, size).to(self.device))
+            with self._autocast():
+                fwd, bwd = self.net.match_states(qs, fs, upsample=True, bidirectional=True)
+            results = tuple(self._rescale(self._result(o, False), (h, w), size) for o in (fwd, bwd))
+            for r in results:
+                r.working_size = size
+            yield results
+
     # ------------------------------------------------------------------ sparse
     def _sparse(self, out: NetOutput, p_work: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Flow [B, N, 2] (working pixels) and confidence [B, N] at working-resolution points [B, N, 2].

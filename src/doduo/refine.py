@@ -126,19 +126,49 @@ class RefinedModel(CorrespondenceModel):
         h, w = a.shape[-2:]
         size = self.plan(h, w)  # this model's policy (e.g. a tracker's max_side), then the base's own
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
-        fwd, bwd = self.base.predict_bidirectional(a, b)
-        return self._rescale(self._refined(fwd, a, b), (h, w), size), self._rescale(self._refined(bwd, b, a), (h, w), size)
+        return self._refined_both(*self.base.predict_bidirectional(a, b), a, b, (h, w))
+
+    def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """The base's :meth:`predict_frames_bidirectional` (Doduo encodes the query once), each result refined."""
+        q = single_pair(to_batch(query), "predict_frames_bidirectional")
+        yield from self._refined_frames(q, (single_pair(to_batch(f), "predict_frames_bidirectional") for f in frames))
+
+    def _refined_frames(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """Refined ``(forward, backward)`` of query ``q`` [B, 3, H, W] with each frame, in input pixels.
+
+        This model's own policy first (e.g. a tracker's ``max_side``), then the base's.
+        """
+        h, w = q.shape[-2:]
+        size = self.plan(h, w)
+        qw = self._resize(q, size).to(self.device)
+        resized: list[torch.Tensor] = []
+
+        def working(it: Iterator[torch.Tensor]) -> Iterator[torch.Tensor]:
+            for f in it:
+                if f.shape != q.shape:
+                    raise ValueError(f"frame size {tuple(f.shape[-2:])} differs from the query frame's {(h, w)}")
+                resized.append(self._resize(f, size).to(self.device))
+                yield resized[-1]
+
+        for fwd, bwd in self.base.predict_frames_bidirectional(qw, working(frames)):
+            yield self._refined_both(fwd, bwd, qw, resized.pop(0), (h, w))
+
+    def _refined_both(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor,
+                      hw: tuple[int, int]) -> tuple[FlowResult, FlowResult]:
+        """``fwd`` (a -> b) and ``bwd`` (b -> a) refined on the working-size images, then mapped to input size ``hw``."""
+        size = tuple(a.shape[-2:])
+        return self._rescale(self._refined(fwd, a, b), hw, size), self._rescale(self._refined(bwd, b, a), hw, size)
 
     def match_frames_with_backward(self, query: ImageLike, frames: Iterable[ImageLike],
                                    points) -> Iterator[tuple[MatchResult, MatchResult]]:
-        """``(forward, backward)`` per frame from one :meth:`predict_bidirectional` per (query, frame) pair.
+        """``(forward, backward)`` per frame from :meth:`predict_frames_bidirectional` (Doduo: the query
+        encoded once, one pass per frame for both directions).
 
-        The same matches as the generic default (forward at the points, backward at the forward
-        predictions, clamped to the border) with half the base's work: one batched pass for both directions.
+        The same matches as the generic default: forward at the points, backward at the forward
+        predictions, clamped to the border.
         """
         q = single_pair(to_batch(query), "match_frames_with_backward")
         p = _points_tensor(points, q.shape[-2:])
-        for frame in frames:
-            fwd, bwd = self.predict_bidirectional(q, single_pair(to_batch(frame), "match_frames_with_backward"))
+        for fwd, bwd in self.predict_frames_bidirectional(q, frames):
             there = self._match_from(fwd, p)
             yield there, self._match_from(bwd, there.points)
