@@ -172,3 +172,9 @@ class RefinedModel(CorrespondenceModel):
         for fwd, bwd in self.predict_frames_bidirectional(q, frames):
             there = self._match_from(fwd, p)
             yield there, self._match_from(bwd, there.points)
+
+    def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
+        """:meth:`match` of ``points`` into every frame, through :meth:`predict_frames_bidirectional` (the
+        query encoded once; the backward flow it also gives costs less than encoding the query again)."""
+        for there, _ in self.match_frames_with_backward(query, frames, points):
+            yield there
