@@ -26,7 +26,7 @@ from doduo.models.semantic_flow import SemanticFlowNet
 # (name, doduo.load options, the model's display name, whether its result has the coarse grid)
 OFFLINE = {"zero": ("zero", {}, "zero", False), "dis": ("dis", {}, "dis", False), "farneback": ("farneback", {}, "farneback", False),
            "dinov2-softargmax": ("dinov2-softargmax", {}, "dinov2-softargmax", True),
-           "doduo": ("doduo", {}, "doduo+dis", False), "doduo-network": ("doduo", {"refine": None}, "doduo", True)}
+           "doduo": ("doduo", {}, "doduo+dis", True), "doduo-network": ("doduo", {"refine": None}, "doduo", True)}
 SHIFT = (5, 3)  # (dx, dy): not whole 1/8 cells
 H, W = 96, 128  # multiples of 16: every model runs at the input size
 POINTS = torch.tensor([[40.0, 30.0], [64.0, 48.0], [90.0, 60.0], [50.0, 70.0]])  # interior, integer pixels

@@ -67,7 +67,7 @@ def test_refined_model_is_dis_from_the_base_flow():
     want = DISRefiner()(*shifted_gray(), np.broadcast_to(np.array([SHIFT + 5.0, -4.0], np.float32), (H, W, 2)))
     np.testing.assert_allclose(res.flow[0].permute(1, 2, 0).numpy(), want, atol=1e-5)
     assert np.median(inner_error(want)) < 0.05
-    assert model.name == f"{base.name}+dis" and res.coarse_flow is None  # the coarse flow is not the refined one's
+    assert model.name == f"{base.name}+dis"
     fwd, bwd = model.predict_bidirectional(a, b)
     torch.testing.assert_close(fwd.flow, res.flow)
     torch.testing.assert_close(bwd.flow, model.flow(b, a))
@@ -89,8 +89,9 @@ def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     assert isinstance(network, DoduoModel) and network.name == "doduo"
     assert not isinstance(loaded_model("dis"), RefinedModel)
     img = np.ascontiguousarray(coffee()[:100, :130])  # not multiples of 16: the network runs resized
-    res = default.predict(img, img)
-    assert res.flow.shape == (1, 2, 100, 130) and res.working_size == network.predict(img, img).working_size == (96, 128)
+    res, raw = default.predict(img, img), network.predict(img, img)
+    assert res.flow.shape == (1, 2, 100, 130) and res.working_size == raw.working_size == (96, 128)
+    torch.testing.assert_close(res.coarse_flow, raw.coarse_flow)  # the network's grid flow, before refinement
     from doduo.pretrained import bundled_weights
 
     assert isinstance(doduo.load(str(bundled_weights())), DoduoModel)  # a weights file: the network's own flow

@@ -85,8 +85,8 @@ class RefinedModel(CorrespondenceModel):
     """A model whose dense flow is refined by :class:`DISRefiner` at the input resolution.
 
     ``base`` keeps its own resolution policy (working size, pixel budget); its flow, in input pixels,
-    starts DIS on the input images. The confidence, candidate mask, matching and ``working_size`` of a
-    result are the base's (the network's grid).
+    starts DIS on the input images. The coarse flow, confidence, candidate mask, matching and
+    ``working_size`` of a result are the base's (the network's grid, before refinement).
     The sparse paths (``match``, ``match_frames``) sample the refined dense flow (the generic defaults).
 
     Args:
@@ -109,12 +109,12 @@ class RefinedModel(CorrespondenceModel):
         return super().to(*args, **kwargs)
 
     def _refined(self, res: FlowResult, src: torch.Tensor, dst: torch.Tensor) -> FlowResult:
-        """``res`` with its flow [B, 2, H, W] refined on ``src``/``dst`` [B, 3, H, W] (coarse flow dropped)."""
+        """``res`` with its flow [B, 2, H, W] refined on ``src``/``dst`` [B, 3, H, W] (the rest is the base's)."""
         init = res.flow.float().permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 2]
         flows = [self.refiner(a, b, f) for a, b, f in zip(to_gray_u8(src), to_gray_u8(dst), init)]  # each [H, W, 2]
         flow = torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).to(res.flow.device)  # [B, 2, H, W]
-        return FlowResult(flow=flow, confidence=res.confidence, candidate_mask=res.candidate_mask, stride=res.stride,
-                          matching=res.matching, working_size=res.working_size)
+        return FlowResult(flow=flow, coarse_flow=res.coarse_flow, confidence=res.confidence, candidate_mask=res.candidate_mask,
+                          stride=res.stride, matching=res.matching, working_size=res.working_size)
 
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
         return self._refined(self.base.predict(src, dst, with_mask=with_mask), src, dst)
