@@ -48,6 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     v = sub.add_parser("validate", help="score weights by the fixed model-selection rule (held-out photos)")
     v.add_argument("weights", nargs="+", help="model names or .safetensors / checkpoint paths (e.g. a run's snapshots)")
     v.add_argument("--json", help="write the scores to this JSON file")
+    v.add_argument("--refine", choices=("dis", "none"), default="none",
+                   help="score the weights' network alone (none, default: how networks are selected) or refined "
+                        "by DIS (dis: as the default model ships)")
     v.set_defaults(func=_validate)
     g.set_defaults(func=lambda args: g.print_help() or 2)
 
@@ -101,7 +104,7 @@ def _validate(args: argparse.Namespace) -> int:
     pairs = selection_pairs()  # rendered once, the same for every candidate
     results = {}
     for name in args.weights:
-        results[name] = selection_scores(load(name), pairs)
+        results[name] = selection_scores(load(name, refine=None if args.refine == "none" else args.refine), pairs)
         r = results[name]
         print(f"{name}: score {r['score']:.3f} px (synthetic EPE {r['synthetic_epe']:.2f}, shift EPE {r['shift_epe']:.2f}, "
               f"shift <1px {100 * r['shift_within_1']:.1f} %)", flush=True)
