@@ -44,3 +44,5 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
 def test_models_listing_and_module_entry():
     res = subprocess.run([sys.executable, "-m", "doduo", "models"], capture_output=True, text=True, check=True)
     assert "dinov2-softargmax" in res.stdout and "doduo (default)" in res.stdout
+    default = res.stdout.split("doduo (default)", 1)[1].split("\ndoduo-official", 1)[0]
+    assert "refined by default: dis" in default and res.stdout.count("refined by default") == 1

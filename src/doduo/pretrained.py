@@ -54,7 +54,8 @@ def weights_file(name: str) -> Optional[Path]:
     return source.locate() if isinstance(source, BundledFile) else None
 
 
-@register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior",
+@register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior, "
+                "its flow refined by OpenCV DIS",
                 weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis")
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""

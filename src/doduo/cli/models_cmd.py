@@ -9,7 +9,9 @@ def _run(args: argparse.Namespace) -> int:
 
     for s in specs():
         mark = " (default)" if s.name == DEFAULT_MODEL else ""
-        print(f"{s.name}{mark}\n    {s.description}\n    weights: {s.describe_weights()}" + (f"\n    licence: {s.license}" if s.license else ""))
+        refine = f"\n    refined by default: {s.refine} (doduo.load(..., refine=None) / --refine none: without)" if s.refine else ""
+        print(f"{s.name}{mark}\n    {s.description}\n    weights: {s.describe_weights()}" + refine
+              + (f"\n    licence: {s.license}" if s.license else ""))
     return 0
 
 
