@@ -107,10 +107,13 @@ class DoduoModel(CorrespondenceModel):
         h, w = a.shape[-2:]
         size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
-        sa, sb = self._encode(a), self._encode(b)
+        return self._both_ways(self._encode(a), self._encode(b), (h, w), size)
+
+    def _both_ways(self, sa: ImageState, sb: ImageState, hw: tuple[int, int], size: tuple[int, int]) -> tuple[FlowResult, FlowResult]:
+        """Forward and backward results of two encoded images at working ``size``, in input pixels of size ``hw``."""
         with self._autocast():
             fwd, bwd = self.net.match_states(sa, sb, upsample=True, bidirectional=True)
-        results = tuple(self._rescale(self._result(o, False), (h, w), size) for o in (fwd, bwd))
+        results = tuple(self._rescale(self._result(o, False), hw, size) for o in (fwd, bwd))
         for r in results:
             r.working_size = size
         return results
@@ -129,13 +132,7 @@ class DoduoModel(CorrespondenceModel):
             f = single_pair(to_batch(frame), "predict_frames_bidirectional")
             if tuple(f.shape[-2:]) != (h, w):
                 raise ValueError(f"frame size {tuple(f.shape[-2:])} differs from the query frame's {(h, w)}")
-            fs = self._encode(self._resize(f, size).to(self.device))
-            with self._autocast():
-                fwd, bwd = self.net.match_states(qs, fs, upsample=True, bidirectional=True)
-            results = tuple(self._rescale(self._result(o, False), (h, w), size) for o in (fwd, bwd))
-            for r in results:
-                r.working_size = size
-            yield results
+            yield self._both_ways(qs, self._encode(self._resize(f, size).to(self.device)), (h, w), size)
 
     # ------------------------------------------------------------------ sparse
     def _sparse(self, out: NetOutput, p_work: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
