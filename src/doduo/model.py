@@ -7,6 +7,7 @@ for the DINO/DINOv2 soft-argmax baselines); it is registered as the submodule ``
 from __future__ import annotations
 
 import contextlib
+import warnings
 from typing import Iterable, Iterator, Optional, Sequence
 
 import torch
@@ -16,6 +17,7 @@ from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_ten
 from .io import ImageLike, normalize, to_batch, to_pair
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
+from .precision import emulated_bf16, emulated_bf16_notice
 
 
 class DoduoModel(CorrespondenceModel):
@@ -59,6 +61,8 @@ class DoduoModel(CorrespondenceModel):
         self.bf16 = bf16
         self.frame_batch = frame_batch
         self.to(device)
+        if bf16 and emulated_bf16(self.device):
+            warnings.warn(emulated_bf16_notice("bf16") + "; drop bf16 (--bf16) for speed", stacklevel=2)
 
     def _autocast(self, part: str = "all"):
         """bf16 autocast for ``part`` ("prior" or "all") when the mode covers it, else a no-op."""

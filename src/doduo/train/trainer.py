@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional, Sequence
@@ -23,6 +24,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Dataset
 
 from ..io import normalize
+from ..precision import emulated_bf16, emulated_bf16_notice
 from .cache import FeatureCache, weights_hash
 from .resume_state import CKPT_NAME, load_checkpoint, save_checkpoint
 from .config import TrainConfig, validate
@@ -51,14 +53,18 @@ def _ignore_interrupts(worker_id: int) -> None:  # noqa: ARG001 - DataLoader wor
 
 
 def resolve_amp(amp: str, device: torch.device) -> Optional[torch.dtype]:
-    """Autocast dtype for ``amp`` (auto: bf16 on CPU, fp16 on CUDA; none: fp32)."""
+    """Autocast dtype for ``amp`` (auto: fp16 on CUDA, bf16 on a CPU where it is native, else fp32; none: fp32)."""
     table = {"none": None, "fp32": None, "bf16": torch.bfloat16, "fp16": torch.float16}
     if amp == "auto":
-        return torch.float16 if device.type == "cuda" else torch.bfloat16
+        if device.type == "cuda":
+            return torch.float16
+        return None if emulated_bf16(device) else torch.bfloat16
     if amp not in table:
         raise ValueError(f"unknown amp {amp!r}; use auto, none, bf16 or fp16")
     if table[amp] is torch.float16 and device.type != "cuda":
         raise ValueError("amp=fp16 needs CUDA; use amp=bf16 on CPU")
+    if table[amp] is torch.bfloat16 and emulated_bf16(device):
+        warnings.warn(emulated_bf16_notice("amp=bf16") + "; amp=auto or amp=none trains in float32", stacklevel=2)
     return table[amp]
 
 
@@ -139,7 +145,11 @@ class Trainer:
         if d.cache_dir:
             cache = FeatureCache(d.cache_dir, self.cfg.model.backbone, weights_hash(self.backbone))
         seg = FeatureSegmenter(clusters=d.kmeans_clusters, max_segments=d.max_segments, seed=self.cfg.seed)
-        return SemanticProvider(self.backbone, cache, seg, bf16=self.cfg.model.prior_bf16)
+        bf16 = self.cfg.model.prior_bf16
+        if bf16 and emulated_bf16(self.info.device):
+            warnings.warn(emulated_bf16_notice("model.prior_bf16") + "; the prior runs in float32", stacklevel=2)
+            bf16 = False
+        return SemanticProvider(self.backbone, cache, seg, bf16=bf16)
 
     def _on_signal(self, signum, frame) -> None:  # noqa: ARG002 - signal handler signature
         self._stop = True
