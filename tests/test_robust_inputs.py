@@ -58,7 +58,8 @@ def test_decompression_bomb_is_one_error_before_decoding(tmp_path):
 def test_16_bit_png_is_scaled_not_saturated(tmp_path):
     a = (np.arange(64 * 80).reshape(64, 80) * 12).astype(np.uint16)  # 0 .. 61428
     Image.fromarray(a).save(tmp_path / "g16.png")
-    assert Image.open(tmp_path / "g16.png").mode == "I;16"
+    with Image.open(tmp_path / "g16.png") as im:
+        assert im.mode == "I;16"
     got = to_batch(tmp_path / "g16.png")[0, 0].numpy()  # [H, W]
     assert (got >= 254.5 / 255).mean() < 0.01  # was 99.6 % at 255
     np.testing.assert_allclose(got, a / 65535.0, atol=1 / 255)
