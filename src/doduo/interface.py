@@ -100,6 +100,13 @@ def single_pair(a: torch.Tensor, what: str = "match") -> torch.Tensor:
     return a
 
 
+def check_frame_size(frame: torch.Tensor, hw: Sequence[int]) -> torch.Tensor:
+    """``frame`` [B, 3, H, W] unchanged when its size is the query frame's ``hw = (H, W)``, else a ValueError."""
+    if tuple(frame.shape[-2:]) != tuple(hw):
+        raise ValueError(f"frame size {tuple(frame.shape[-2:])} differs from the query frame's {tuple(hw)}")
+    return frame
+
+
 def check_finite(t: torch.Tensor, what: str) -> torch.Tensor:
     """``t`` unchanged when every value is finite; else a RuntimeError (a broken model, not a result)."""
     if not bool(torch.isfinite(t).all()):

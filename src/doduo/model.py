@@ -13,7 +13,8 @@ from typing import Iterable, Iterator, Optional, Sequence
 import torch
 
 from .conventions import full_to_low_coords, low_to_full_coords, sample
-from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, single_pair
+from .interface import (CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, check_frame_size,
+                        single_pair)
 from .io import ImageLike, normalize, to_batch, to_pair
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
@@ -133,9 +134,7 @@ class DoduoModel(CorrespondenceModel):
         size = self.plan(h, w)
         qs = self._encode(self._resize(q, size).to(self.device))
         for frame in frames:
-            f = single_pair(to_batch(frame), "predict_frames_bidirectional")
-            if tuple(f.shape[-2:]) != (h, w):
-                raise ValueError(f"frame size {tuple(f.shape[-2:])} differs from the query frame's {(h, w)}")
+            f = check_frame_size(single_pair(to_batch(frame), "predict_frames_bidirectional"), (h, w))
             yield self._both_ways(qs, self._encode(self._resize(f, size).to(self.device)), (h, w), size)
 
     # ------------------------------------------------------------------ sparse
@@ -249,9 +248,7 @@ class DoduoModel(CorrespondenceModel):
                     yield fwd
 
         for frame in frames:
-            if tuple(frame.shape[-2:]) != (h, w):
-                raise ValueError(f"frame size {tuple(frame.shape[-2:])} differs from the query frame's {(h, w)}")
-            pending.append(self._resize(frame, size).to(self.device))
+            pending.append(self._resize(check_frame_size(frame, (h, w)), size).to(self.device))
             if len(pending) >= self.frame_batch:
                 yield from flush()
         if pending:

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
-from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, single_pair
+from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_frame_size, single_pair
 from .io import ImageLike, to_batch, to_pair
 
 REFINERS = ("dis",)  # the values of doduo.load's ``refine`` option (besides None)
@@ -145,9 +145,7 @@ class RefinedModel(CorrespondenceModel):
 
         def working(it: Iterator[torch.Tensor]) -> Iterator[torch.Tensor]:
             for f in it:
-                if f.shape != q.shape:
-                    raise ValueError(f"frame size {tuple(f.shape[-2:])} differs from the query frame's {(h, w)}")
-                resized.append(self._resize(f, size).to(self.device))
+                resized.append(self._resize(check_frame_size(f, (h, w)), size).to(self.device))
                 yield resized[-1]
 
         for fwd, bwd in self.base.predict_frames_bidirectional(qw, working(frames)):
