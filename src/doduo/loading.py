@@ -16,14 +16,16 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
     if name_or_path is None:
         name_or_path = DEFAULT_MODEL
     options.setdefault("max_pixels", DEFAULT_MAX_PIXELS)  # the pixel budget; max_pixels=None or 0 lifts it
-    if str(name_or_path) in MODELS:
-        refiner = make_refiner(get_spec(str(name_or_path)).refine if refine is _NAME_DEFAULT else refine)
+    registered = str(name_or_path) in MODELS
+    if not registered and not Path(name_or_path).exists():
+        raise UnknownNameError(f"{name_or_path!r} is neither a model name ({', '.join(list_models())}) nor an existing file")
+    if refine is _NAME_DEFAULT:  # a name's own default; weights files: none
+        refine = get_spec(str(name_or_path)).refine if registered else None
+    refiner = make_refiner(refine)  # an unknown value fails before the model is built
+    if registered:
         model = build(str(name_or_path), device=device, **options)
-    elif Path(name_or_path).exists():
+    else:
         from .pretrained import model_from_file
 
-        refiner = make_refiner(None if refine is _NAME_DEFAULT else refine)
         model = model_from_file(name_or_path, device=device, **options)
-    else:
-        raise UnknownNameError(f"{name_or_path!r} is neither a model name ({', '.join(list_models())}) nor an existing file")
     return model if refiner is None else RefinedModel(model, refiner)

@@ -106,7 +106,7 @@ def model_options(args: argparse.Namespace) -> dict:
     if args.bf16:
         opts["bf16"] = True
     if args.refine is not None:
-        opts["refine"] = None if args.refine == "none" else args.refine
+        opts["refine"] = args.refine  # "none" = no refinement (doduo.refine.make_refiner)
     return opts
 
 

@@ -104,7 +104,7 @@ def _validate(args: argparse.Namespace) -> int:
     pairs = selection_pairs()  # rendered once, the same for every candidate
     results = {}
     for name in args.weights:
-        results[name] = selection_scores(load(name, refine=None if args.refine == "none" else args.refine), pairs)
+        results[name] = selection_scores(load(name, refine=args.refine), pairs)
         r = results[name]
         print(f"{name}: score {r['score']:.3f} px (synthetic EPE {r['synthetic_epe']:.2f}, shift EPE {r['shift_epe']:.2f}, "
               f"shift <1px {100 * r['shift_within_1']:.1f} %)", flush=True)
