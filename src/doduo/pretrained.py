@@ -6,7 +6,7 @@ from typing import Optional
 
 from .backbones import build_backbone, get_backbone_spec
 from .model import DoduoModel
-from .models.doduo_net import DoduoNet
+from .models.doduo_net import DoduoNet, check_prior_stride
 from .models.semantic_flow import SemanticFlowNet
 from .registry import get_spec, register_model
 from .weights import PRIOR_PREFIX, WeightsError, load_into, read_weights
@@ -20,15 +20,20 @@ OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo
 
 
 def model_from_file(path: PathLike, device: str = "cpu", name: Optional[str] = None, prior_weights: Optional[PathLike] = None,
-                    **options) -> DoduoModel:
-    """A :class:`DoduoModel` from any accepted weights file (see :mod:`doduo.weights`)."""
+                    prior_stride: int = 8, **options) -> DoduoModel:
+    """A :class:`DoduoModel` from any accepted weights file (see :mod:`doduo.weights`).
+
+    ``prior_stride``: input pixels per semantic-prior token (8, the paper's, or 16: see
+    :class:`doduo.models.doduo_net.DoduoNet`); ``options`` go to :class:`DoduoModel`.
+    """
+    check_prior_stride(prior_stride)  # a bad setting fails before the file is read
     sd, meta = read_weights(path)
     has_prior = any(k.startswith(PRIOR_PREFIX) for k in sd)
     prior = None
     if meta.prior is not None:
         prior = build_backbone(meta.prior, weights=prior_weights, pretrained=not has_prior)
     try:
-        net = DoduoNet(prior, candidate_ratio=meta.candidate_ratio, upsampler=meta.upsampler)
+        net = DoduoNet(prior, candidate_ratio=meta.candidate_ratio, upsampler=meta.upsampler, prior_stride=prior_stride)
     except ValueError as exc:
         raise WeightsError(f"{path}: {exc}") from None
     load_into(net, sd, path, optional=() if has_prior else (PRIOR_PREFIX,))

@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from ..conventions import coords_grid, upsample_flow
@@ -46,10 +47,14 @@ class DoduoNet(nn.Module):
         chunk_budget: max elements per [rows, h*w] matching chunk (bounds memory).
         upsampler: ``"bilinear"`` (the paper's and the authors' network) or ``"convex"`` (a learned
             convex upsampler of the 1/8 flow, :mod:`doduo.models.upsampler`, parameters ``upsampler.*``).
+        prior_stride: input pixels per token of the semantic prior: 8 (the paper's: one token per flow
+            cell) or 16 (beyond the paper: the prior runs on a grid half as fine, a quarter of the tokens,
+            and its tokens are upsampled bilinearly onto the flow grid, see :func:`coarse_prior_tokens`).
+            An inference setting: the weights are the same.
     """
 
     def __init__(self, prior: Optional[nn.Module] = None, candidate_ratio: float = 0.01, chunk_budget: int = 1 << 24,
-                 upsampler: str = "bilinear"):
+                 upsampler: str = "bilinear", prior_stride: int = STRIDE):
         super().__init__()
         self.unimatch = FeatureNet()
         self.dino = prior
@@ -59,6 +64,7 @@ class DoduoNet(nn.Module):
         self.candidate_ratio = check_ratio(candidate_ratio)
         self.chunk_budget = chunk_budget
         self.widen_ties = True  # exact tie handling; graph export (doduo.deploy) turns it off
+        self.prior_stride = check_prior_stride(prior_stride)
 
     def train(self, mode: bool = True) -> "DoduoNet":
         super().train(mode)
@@ -78,7 +84,9 @@ class DoduoNet(nn.Module):
         if self.dino is None:
             return None
         h, w = image.shape[-2] // STRIDE, image.shape[-1] // STRIDE
-        return self.dino.forward_grid(image, (h, w))
+        if self.prior_stride == STRIDE:
+            return self.dino.forward_grid(image, (h, w))
+        return coarse_prior_tokens(self.dino, image, (h, w), self.prior_stride // STRIDE)
 
     def match_features(self, f_src: torch.Tensor, f_dst: torch.Tensor, sem_src: Optional[torch.Tensor],
                        sem_dst: Optional[torch.Tensor], upsample: bool = True) -> NetOutput:
@@ -128,6 +136,38 @@ class DoduoNet(nn.Module):
     def forward_backward(self, src: torch.Tensor, dst: torch.Tensor, upsample: bool = True) -> tuple[NetOutput, NetOutput]:
         """Flows src->dst and dst->src from one transformer pass (the transformer is symmetric)."""
         return self.match_states(self.encode_image(src), self.encode_image(dst), upsample, bidirectional=True)
+
+
+PRIOR_STRIDES = (STRIDE, 2 * STRIDE)  # the accepted values of DoduoNet's prior_stride
+
+
+def check_prior_stride(stride: int) -> int:
+    """``stride`` when it is one of :data:`PRIOR_STRIDES`, else a ValueError saying what is accepted."""
+    if isinstance(stride, bool) or stride not in PRIOR_STRIDES:
+        raise ValueError(f"prior_stride must be one of {', '.join(map(str, PRIOR_STRIDES))} (input pixels per "
+                         f"semantic-prior token), got {stride!r}")
+    return int(stride)
+
+
+def coarse_prior_tokens(prior: nn.Module, image: torch.Tensor, grid: tuple[int, int], factor: int) -> torch.Tensor:
+    """Semantic tokens [B, h*w, C'] on the flow grid ``(h, w)``, computed on a grid ``factor`` times coarser.
+
+    The prior sees the image at ``patch * (h / factor)`` x ``patch * (w / factor)`` (antialiased
+    bilinear resize) and returns ``(h / factor) x (w / factor)`` tokens; they are upsampled bilinearly
+    (``align_corners=False``: cell centres stay aligned) onto the flow grid. ``h`` and ``w`` must be
+    multiples of ``factor`` (true for factor 2: working sizes are multiples of 16).
+    """
+    h, w = grid
+    if h % factor or w % factor:
+        raise ValueError(f"a {h}x{w} flow grid cannot hold a prior grid {factor} times coarser; use prior_stride={STRIDE}")
+    gh, gw = h // factor, w // factor
+    p = prior.patch_size
+    small = F.interpolate(image, size=(p * gh, p * gw), mode="bilinear", align_corners=False, antialias=True)
+    tokens = prior.forward_grid(small, (gh, gw))  # [B, gh*gw, C']
+    b, _, c = tokens.shape
+    t = tokens.transpose(1, 2).reshape(b, c, gh, gw)  # [B, C', gh, gw]
+    t = F.interpolate(t, size=(h, w), mode="bilinear", align_corners=False)  # [B, C', h, w]
+    return t.flatten(2).transpose(1, 2)  # [B, h*w, C']
 
 
 def _cat(a: Optional[torch.Tensor], b: Optional[torch.Tensor]) -> Optional[torch.Tensor]:

@@ -56,6 +56,8 @@ SELECTION_PHOTO_DIRS = ("/usr/share/backgrounds", "/usr/share/wallpapers")
 SELECTION_HOLDOUT_EVERY = 10
 SELECTION_SIZE = (192, 256)
 SELECTION_PAIRS = 24
+# the sizes users give (issue 22's extension of the rule): (H, W) -> synthetic pairs per size (shifts: half)
+USER_SIZES = {(480, 640): 8, (720, 1280): 8, (1080, 1920): 8}
 SHIFT_RANGES = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0, nonrigid=0.0, max_layers=0,
                             photometric=False, max_shift=0.1)  # pure translations up to 10 % of the side
 
@@ -81,6 +83,13 @@ def selection_pairs(photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = S
     syn = SyntheticConfig(photo_dirs=list(photo_dirs), holdout_every=holdout_every)
     return {"synthetic": validation_pairs(photos, syn, size, n=n),
             "shift": validation_pairs(photos, syn, size, n=n // 2, ranges=SHIFT_RANGES)}
+
+
+def user_size_pairs(sizes: Optional[dict] = None, photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS) -> dict[tuple[int, int], dict[str, list]]:
+    """The selection set at the sizes users give (:data:`USER_SIZES`), keyed by (H, W): the same held-out
+    photos and generator as :func:`selection_pairs`, ``n`` synthetic pairs and ``n // 2`` shifts per size."""
+    sizes = USER_SIZES if sizes is None else sizes
+    return {tuple(size): selection_pairs(photo_dirs, n=n, size=tuple(size)) for size, n in sizes.items()}
 
 
 @torch.no_grad()
