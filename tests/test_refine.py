@@ -89,7 +89,10 @@ def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     assert isinstance(network, DoduoModel) and network.name == "doduo"
     assert not isinstance(loaded_model("dis"), RefinedModel)
     img = np.ascontiguousarray(coffee()[:100, :130])  # not multiples of 16: the network runs resized
-    res, raw = default.predict(img, img), network.predict(img, img)
+    from doduo.registry import get_spec
+
+    same_network = loaded_model("doduo", refine=None, **get_spec("doduo").refined_options)  # the default's network size
+    res, raw = default.predict(img, img), same_network.predict(img, img)
     assert res.flow.shape == (1, 2, 100, 130) and res.working_size == raw.working_size == (96, 128)
     torch.testing.assert_close(res.coarse_flow, raw.coarse_flow)  # the network's grid flow, before refinement
     from doduo.pretrained import bundled_weights

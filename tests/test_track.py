@@ -160,7 +160,7 @@ def test_working_resolution_is_bounded_and_tracks_stay_in_video_pixels(video):
 
 def test_cli_track_reports_working_resolution(tmp_path, video, capsys):
     assert main(["track", str(video), "--grid", "2", "-o", str(tmp_path / "r"), "--model", "zero", "--overlay", "none"]) == 0
-    assert f"at a {W}x{H} working resolution" in capsys.readouterr().out  # smaller than the 256 default: as is
+    assert f"network at {W}x{H}" in capsys.readouterr().out  # smaller than the 256 default: as is
     assert main(["track", str(video), "--grid", "2", "-o", str(tmp_path / "r"), "--model", "zero", "--overlay", "none",
                  "--max-side", "64"]) == 0
-    assert "at a 64x48 working resolution" in capsys.readouterr().out
+    assert "network at 64x48" in capsys.readouterr().out

@@ -25,7 +25,13 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             inputs are downscaled with a :class:`doduo.interface.PixelBudgetWarning`; None lifts it),
             ``refine="dis"`` or ``refine=None`` (pixel-precise refinement of the flow by OpenCV DIS started
             from the model's flow, :mod:`doduo.refine`; the default is the name's own: ``"dis"`` for
-            ``doduo``, None for the other names and for weight files; None = the network's own flow).
+            ``doduo``, None for the other names and for weight files; None = the network's own flow),
+            ``prior_stride=8|16`` (Doduo networks: input pixels per semantic-prior token).
+            ``max_side`` and ``resolution`` set the *network's* working size; a refined model's flow is
+            refined and returned at the input size (``model.working_size(h, w)``: the network's,
+            ``model.refine_size(h, w)``: the refinement's). When the name's refinement runs, the name's
+            ``refined_options`` (``doduo``: its network size, chosen by the selection rule, docs/training.md)
+            apply unless given here.
     """
     from .loading import load_model
 

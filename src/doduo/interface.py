@@ -46,7 +46,8 @@ class FlowResult:
         matching: the sparse candidate matching at the working resolution
             (:class:`doduo.models.matching.Matching`: candidate indices, probabilities, kept flags),
             for models with a semantic candidate set; None otherwise.
-        working_size: the (H, W) the model ran at (a refined model's: its network's, as its candidate grid).
+        working_size: the (H, W) the network ran at (a refined model's: its network's, as its candidate grid).
+        refine_size: the (H, W) a refinement stage ran at (:mod:`doduo.refine`), or None without one.
     """
 
     flow: torch.Tensor
@@ -56,6 +57,7 @@ class FlowResult:
     stride: tuple[float, float] = (1.0, 1.0)
     matching: Optional[Matching] = None
     working_size: Optional[tuple[int, int]] = None
+    refine_size: Optional[tuple[int, int]] = None
 
 
 @dataclass

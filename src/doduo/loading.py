@@ -22,6 +22,9 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
     if refine is _NAME_DEFAULT:  # a name's own default; weights files: none
         refine = get_spec(str(name_or_path)).refine if registered else None
     refiner = make_refiner(refine)  # an unknown value fails before the model is built
+    if registered and refiner is not None:  # the network's own working size under refinement (the caller's wins)
+        for key, value in get_spec(str(name_or_path)).refined_options.items():
+            options.setdefault(key, value)
     if registered:
         model = build(str(name_or_path), device=device, **options)
     else:

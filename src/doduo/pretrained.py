@@ -15,6 +15,9 @@ from .weights.sources import BundledFile, CacheFile, HubSource, MissingWeightsEr
 DEFAULT_WEIGHTS = "doduo_dinov2s14.safetensors"
 HUB_REPO = "stevetod/doduo"
 DEFAULT_SOURCE = BundledFile(DEFAULT_WEIGHTS)
+# the refined default's network working size (docs/training.md, "The network's working size"): the network
+# finds the large displacement at this size, DIS makes it pixel-precise at the input size
+DEFAULT_NETWORK_SIZE = {"max_side": 320, "prior_stride": 16}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
@@ -61,7 +64,8 @@ def weights_file(name: str) -> Optional[Path]:
 
 @register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior, "
                 "its flow refined by OpenCV DIS",
-                weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis")
+                weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis",
+                refined_options=DEFAULT_NETWORK_SIZE)
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = DEFAULT_SOURCE.locate()

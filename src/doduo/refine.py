@@ -104,6 +104,24 @@ class RefinedModel(CorrespondenceModel):
     def extra_repr(self) -> str:
         return f"name={self.name!r}, refiner={self.refiner}"
 
+    # two resolutions, one policy: this model's own (where DIS runs and the flow is returned), then the network's
+    def refine_size(self, h: int, w: int) -> tuple[int, int]:
+        """The (H, W) the refinement runs at for an (h, w) input: the input size unless this model's own
+        ``max_side`` / ``resolution`` (e.g. a tracker's working side) downscales it."""
+        return CorrespondenceModel.working_size(self, h, w)
+
+    def working_size(self, h: int, w: int) -> tuple[int, int]:
+        """The (H, W) the network runs at for an (h, w) input (its own policy applied to :meth:`refine_size`)."""
+        return self.base.working_size(*self.refine_size(h, w))
+
+    def budget_notice(self, h: int, w: int) -> Optional[str]:
+        """The network's pixel-budget notice for an (h, w) input (the refinement has no budget), else None."""
+        return self.base.budget_notice(*self.refine_size(h, w))
+
+    def plan(self, h: int, w: int) -> tuple[int, int]:
+        """:meth:`refine_size`: the size inputs are resized to before the network's own policy applies."""
+        return self.refine_size(h, w)
+
     def to(self, *args, **kwargs) -> "RefinedModel":
         self.base.to(*args, **kwargs)
         return super().to(*args, **kwargs)
@@ -114,7 +132,8 @@ class RefinedModel(CorrespondenceModel):
         flows = [self.refiner(a, b, f) for a, b, f in zip(to_gray_u8(src), to_gray_u8(dst), init)]  # each [H, W, 2]
         flow = torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).to(res.flow.device)  # [B, 2, H, W]
         return FlowResult(flow=flow, coarse_flow=res.coarse_flow, confidence=res.confidence, candidate_mask=res.candidate_mask,
-                          stride=res.stride, matching=res.matching, working_size=res.working_size)
+                          stride=res.stride, matching=res.matching, working_size=res.working_size,
+                          refine_size=tuple(src.shape[-2:]))
 
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
         return self._refined(self.base.predict(src, dst, with_mask=with_mask), src, dst)

@@ -132,11 +132,15 @@ class ModelSpec(Spec):
         options: builder options this name fixes (e.g. which backbone).
         prior: the backbone whose weights the model also needs (named in listings), if any.
         refine: the refinement :func:`doduo.load` applies by default (:mod:`doduo.refine`), if any.
+        refined_options: builder options that apply when a refinement stage runs, unless the caller
+            sets them: the network's own working size (``max_side``, ``prior_stride``), since the
+            refinement makes the flow pixel-precise at the output size.
     """
 
     options: dict = field(default_factory=dict)
     prior: Optional[str] = None
     refine: Optional[str] = None
+    refined_options: dict = field(default_factory=dict)
 
     def describe_weights(self) -> str:
         text = self.weights.describe(self.name)
@@ -164,7 +168,7 @@ DEFAULT_MODEL = "doduo"
 
 def register_model(name: str, description: str, **fields) -> Callable[[Callable], Callable]:
     """Decorator: register a model builder as ``name`` (``fields``: ``weights``, ``license``, ``options``, ``prior``,
-    ``refine``)."""
+    ``refine``, ``refined_options``)."""
     return MODELS.add(name, description, **fields)
 
 

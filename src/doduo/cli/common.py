@@ -76,7 +76,7 @@ DODUO_METHOD_HELP = ("the model the method 'doduo' of --methods stands for (a na
 
 def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) -> None:
     """The options of every command that loads a model: --model, --resolution H W, --bf16, --device, --max-pixels,
-    --refine.
+    --prior-stride, --refine.
 
     :func:`load_model_from_args` loads the model they name; :func:`model_options` gives the
     :func:`doduo.load` options they set (for commands that load several methods).
@@ -91,6 +91,9 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--max-pixels", type=nonnegative_int, default=None,
                    help="pixel budget: downscale inputs whose working size exceeds this many pixels "
                         "(default 524288; 0 = no budget)")
+    g.add_argument("--prior-stride", type=int, choices=(8, 16), default=None,
+                   help="input pixels per semantic-prior token of a Doduo network: 8 = one per flow cell (the paper's), "
+                        "16 = a grid half as fine (4x fewer tokens); default: the model's own (16 for doduo refined, else 8)")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
@@ -107,6 +110,8 @@ def model_options(args: argparse.Namespace) -> dict:
         opts["bf16"] = True
     if args.refine is not None:
         opts["refine"] = args.refine  # "none" = no refinement (doduo.refine.make_refiner)
+    if getattr(args, "prior_stride", None) is not None:
+        opts["prior_stride"] = args.prior_stride
     return opts
 
 
@@ -128,6 +133,8 @@ def load_model_from_args(args: argparse.Namespace, device: Optional[str] = None,
     except TypeError as exc:  # a model without a bf16 mode (the baselines) refuses the option
         if opts.get("bf16") and "bf16" in str(exc):
             raise ValueError(f"model {model_name(args)!r} has no bf16 mode; drop --bf16") from None
+        if "prior_stride" in opts and "prior_stride" in str(exc):
+            raise ValueError(f"model {model_name(args)!r} is not a Doduo network; drop --prior-stride") from None
         raise
 
 

@@ -44,10 +44,12 @@ def _run(args: argparse.Namespace) -> int:
     model = load_model_from_args(args)
     max_side = DEFAULT_MAX_SIDE if args.max_side is None else args.max_side
     if not args.quiet:
+        from doduo.pair_outputs import describe_sizes
+
         with working_side(model, max_side):
-            wh, ww = model.working_size(info["height"], info["width"])
+            sizes = describe_sizes(model, info["height"], info["width"])
         print(f"tracking {len(points)} points of frame {args.query_frame} through {info['frames']} frames "
-              f"({info['width']}x{info['height']}) at a {ww}x{wh} working resolution", flush=True)
+              f"({info['width']}x{info['height']}): {sizes}", flush=True)
     writer = OverlayWriter(overlay_path, info["fps"], len(points)) if overlay_path else None
     try:
         res = track_video(model, args.video, args.query_frame, points, fb_threshold=None if args.no_backward else args.fb_threshold,

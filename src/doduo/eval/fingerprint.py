@@ -29,7 +29,8 @@ def _update_tensor(h: "hashlib._Hash", name: str, t: torch.Tensor) -> None:
 def model_sha256(model: object) -> str:
     """SHA-256 of a model's class and weights (its ``net``'s state dict; weightless models: the class alone).
 
-    A refined model (:class:`doduo.refine.RefinedModel`) hashes its refiner's settings and its base model.
+    A refined model (:class:`doduo.refine.RefinedModel`) hashes its refiner's settings and its base model;
+    a set working size (``max_side``, ``resolution``) and a coarse prior grid (``prior_stride``) are hashed too.
     """
     h = hashlib.sha256(f"{type(model).__module__}.{type(model).__qualname__}".encode())
     base = getattr(model, "base", None)
@@ -39,6 +40,12 @@ def model_sha256(model: object) -> str:
     if isinstance(net, torch.nn.Module):
         for name, t in net.state_dict().items():
             _update_tensor(h, name, t)
+        if getattr(net, "prior_stride", 8) != 8:  # the prior on a coarser grid: other candidates, other results
+            h.update(f"|prior_stride={net.prior_stride}".encode())
+    for key in ("max_side", "resolution"):  # a set working size changes the results (unset: the input's own)
+        value = getattr(model, key, None)
+        if value is not None:
+            h.update(f"|{key}={value}".encode())
     return h.hexdigest()
 
 
