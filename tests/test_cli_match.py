@@ -20,7 +20,7 @@ def test_match_writes_all_outputs(tmp_path, official_ckpt, capsys):
     out = tmp_path / "out"
     assert main(["match", str(tmp_path / "a.png"), str(tmp_path / "b.jpg"), "-o", str(out), "--model", str(official_ckpt)]) == 0
     captured = capsys.readouterr()
-    assert "(one network pass)" in captured.err and "inference took" in captured.err  # status while it works
+    assert "network at 160x128" in captured.err and "inference took" in captured.err  # status while it works
     assert json.loads(captured.out) == json.loads((out / "summary.json").read_text())  # stdout: the summary only
     summary = json.loads((out / "summary.json").read_text())
     assert summary["size"] == [128, 160]
@@ -46,3 +46,32 @@ def test_models_listing_and_module_entry():
     assert "dinov2-softargmax" in res.stdout and "doduo (default)" in res.stdout
     default = res.stdout.split("doduo (default)", 1)[1].split("\ndoduo-official", 1)[0]
     assert "refined by default: dis" in default and res.stdout.count("refined by default") == 1
+
+
+def _pair_files(tmp_path):
+    img = data.astronaut()[::4, ::4]  # [128, 128, 3]
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    Image.fromarray(img).save(a)
+    Image.fromarray(np.roll(img, 3, axis=1)).save(b)
+    return a, b
+
+
+def test_an_interrupted_match_leaves_no_folder_that_looks_like_a_result(tmp_path, monkeypatch):
+    """Files are staged and moved into -o only when all are written: a failure (or a kill) mid-way
+    leaves no -o folder and no staging folder behind."""
+    import doduo.pair_outputs as po
+
+    a, b = _pair_files(tmp_path)
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(po, "draw_matches", broken)  # fails after flow.npy, flow.flo, flow.png, warped.png
+    out = tmp_path / "out"
+    assert main(["match", str(a), str(b), "-o", str(out), "--model", "zero"]) == 1
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]
+    monkeypatch.undo()
+    assert main(["match", str(a), str(b), "-o", str(out), "--model", "zero"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert sorted(p.name for p in out.iterdir()) == summary["files"] and len(summary["files"]) == 6
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png", "out"]

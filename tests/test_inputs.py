@@ -70,3 +70,14 @@ def test_flo_round_trip(tmp_path):
     f = np.random.default_rng(0).normal(size=(2, 5, 7)).astype(np.float32)
     write_flo(tmp_path / "f.flo", f)
     np.testing.assert_array_equal(read_flo(tmp_path / "f.flo"), np.moveaxis(f, 0, -1))
+
+
+def test_empty_batches_and_meta_tensors_are_refused_in_one_line():
+    import doduo
+    from doduo.io import ImageInputError
+
+    model = doduo.load("zero")
+    for bad, says in ((torch.rand(0, 3, 64, 96), "batch is empty"), (torch.empty(1, 3, 64, 96, device="meta"), "meta device")):
+        with pytest.raises(ImageInputError, match=says) as exc:
+            model.flow(bad, bad)
+        assert "\n" not in str(exc.value)

@@ -120,6 +120,10 @@ def to_batch(image: ImageLike) -> torch.Tensor:
         t = t.permute(2, 0, 1)[None]  # [1, 3, H, W] (a view: the pixels stay channels-last in memory)
     elif isinstance(image, torch.Tensor):
         t = image.detach()
+        if t.is_meta:
+            raise ImageInputError("the image tensor is on the meta device (it has no values); pass a CPU or CUDA tensor")
+        if t.ndim == 4 and t.shape[0] == 0:
+            raise ImageInputError(f"the image batch is empty (shape {tuple(t.shape)}); pass at least one image")
         if t.dtype == torch.uint8:
             t = t.float() / 255.0
         elif not t.is_floating_point():

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Callable, Optional, Union
@@ -42,7 +45,31 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     t0 = time.perf_counter()
     res = model.predict(a, b)
     say(f"inference took {time.perf_counter() - t0:.1f} s; writing {out}/ ...")
-    out.mkdir(parents=True, exist_ok=True)  # only once the inputs and the network pass succeeded
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))  # complete-or-absent: staged here
+    try:
+        summary = _write_staged(model, res, a, b, stage, n_points)
+        _publish(stage, out, summary["files"])
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return summary
+
+
+def _publish(stage: Path, out: Path, files: list[str]) -> None:
+    """Move the staged files into ``out`` (created only now), ``summary.json`` last.
+
+    Each move is an atomic rename on one file system; an old ``summary.json`` is removed first, so a
+    folder interrupted while being filled never holds a summary that does not describe its files.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    for name in sorted(files, key=lambda n: n == "summary.json"):
+        os.replace(stage / name, out / name)
+
+
+def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Tensor, out: Path, n_points: int) -> dict:
+    """Every file of :func:`write_pair_outputs` for the result ``res`` of the pair ``a``, ``b``, written into ``out``."""
+    hw = tuple(a.shape[-2:])
     written: list[str] = []
 
     def save(name: str, write: Callable[[Path], None]) -> None:
