@@ -52,18 +52,6 @@ def _label(img: np.ndarray, text: str, height: int = 22) -> np.ndarray:
     return np.concatenate([bar, img], 0)
 
 
-def _wheel_key(side: int = 64) -> np.ndarray:
-    """The flow colour key: a disc of the colour wheel, white centre, full colour at the rim."""
-    from doduo.viz import flow_to_color
-
-    c = (side - 1) / 2.0
-    ys, xs = np.mgrid[0:side, 0:side].astype(np.float64)
-    fx, fy = xs - c, ys - c
-    key = flow_to_color(np.stack([fx, fy]), max_mag=c)
-    key[np.hypot(fx, fy) > c] = 255
-    return key
-
-
 def _save_png(img: np.ndarray, path: Path) -> None:
     Image.fromarray(img).save(path, optimize=True)
 
@@ -73,7 +61,7 @@ def _save_png(img: np.ndarray, path: Path) -> None:
 def make_flow(model, path: Path) -> str:
     from doduo.eval.pairs import epe_scores
     from doduo.eval.stereo import WORKING_SIZE, dense_flow_at, load_motorcycle
-    from doduo.viz import flow_to_color
+    from doduo.viz import flow_to_color, with_flow_key
 
     left, right, disp = load_motorcycle()
     flow = dense_flow_at(model, left, right, WORKING_SIZE)  # [2, H, W] original pixels
@@ -84,9 +72,7 @@ def make_flow(model, path: Path) -> str:
     gt = np.stack([np.where(np.isfinite(disp), -disp, np.nan), np.zeros_like(disp)])
     scale = float(np.percentile(np.abs(disp[np.isfinite(disp)]), 99))  # one colour scale for both
     pred_c, gt_c = flow_to_color(flow, max_mag=scale), flow_to_color(gt, max_mag=scale)
-    key = _wheel_key(64)
-    pred_c[8:72, -72:-8] = key
-    gt_c[8:72, -72:-8] = key
+    pred_c, gt_c = with_flow_key(pred_c), with_flow_key(gt_c)
 
     def half(a: np.ndarray) -> np.ndarray:
         return cv2.resize(a, (w // 2, h // 2), interpolation=cv2.INTER_AREA)

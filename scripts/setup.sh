@@ -11,7 +11,12 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   PHOTOS="gnome-backgrounds mate-backgrounds plasma-workspace-wallpapers ukui-wallpapers lomiri-wallpapers sway-backgrounds"
   if ! dpkg -s $PKGS $PHOTOS $GL >/dev/null 2>&1; then
     (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-      $PKGS $PHOTOS $GL >/dev/null) || echo "setup: warning: apt packages not installed"
+      $PKGS $PHOTOS $GL >/dev/null) || {
+      echo "setup: warning: the system packages could not be installed (is another package manager running?)." >&2
+      echo "  Without them: the benchmark data (visp-images-data, opencv-doc) and the training photos are missing," >&2
+      echo "  the viewer's browser test is skipped (chromium) and MuJoCo cannot render (Mesa GL); doduo itself works." >&2
+      echo "  Add them later: apt-get install $PKGS $PHOTOS $GL" >&2
+    }
   fi
 fi
 [ -x .venv/bin/python ] || python3 -m venv .venv

@@ -75,3 +75,18 @@ def test_an_interrupted_match_leaves_no_folder_that_looks_like_a_result(tmp_path
     summary = json.loads((out / "summary.json").read_text())
     assert sorted(p.name for p in out.iterdir()) == summary["files"] and len(summary["files"]) == 6
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png", "out"]
+
+
+def test_flow_png_carries_its_colour_key(tmp_path):
+    from doduo.viz import flow_key
+
+    a, b = _pair_files(tmp_path)
+    assert main(["match", str(a), str(b), "-o", str(tmp_path / "o"), "--model", "zero"]) == 0
+    with Image.open(tmp_path / "o" / "flow.png") as im:
+        png = np.asarray(im.convert("RGB"))
+    side = min(64, png.shape[0] // 3, png.shape[1] // 3)  # 42 for this 128x128 pair
+    key = png[8:8 + side, -8 - side:-8].astype(int)
+    np.testing.assert_array_equal(key, flow_key(side))
+    c = side // 2
+    r, g, bl = key[c, -2]  # the rim at +x: red (Middlebury wheel), the centre white
+    assert r > 200 and g < 80 and bl < 80 and (key[c, c] > 240).all()

@@ -16,7 +16,7 @@ from PIL import Image
 from .interface import CorrespondenceModel
 from .conventions import grid_points, warp_blocks
 from .io import ImageLike, to_pair, write_flo
-from .viz import draw_matches, flow_to_color
+from .viz import draw_matches, flow_to_color, with_flow_key
 
 BLOCK_ROWS = 256  # picture conversions and warped.png run in blocks of rows (bounded memory for huge inputs)
 PAIR_FILES = ("flow.npy", "flow.flo", "flow.png", "warped.png", "matches.png", "summary.json")  # what is written
@@ -79,7 +79,7 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
     flow = res.flow[0].cpu().numpy()  # [2, H, W]
     save("flow.npy", lambda p: np.save(p, flow))
     save("flow.flo", lambda p: write_flo(p, flow))
-    save("flow.png", lambda p: Image.fromarray(flow_to_color(flow)).save(p))
+    save("flow.png", lambda p: Image.fromarray(with_flow_key(flow_to_color(flow))).save(p))  # colour key in the corner
     a8, b8 = _to_uint8(a[0]), _to_uint8(b[0])  # [H, W, 3]
     warped = np.empty_like(a8)  # filled in blocks of rows: bounded memory for huge inputs
     for r, block in warp_blocks(b[:1], res.flow[:1].cpu(), BLOCK_ROWS):

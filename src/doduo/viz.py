@@ -55,6 +55,28 @@ def flow_to_color(flow: np.ndarray, max_mag: Optional[float] = None) -> np.ndarr
 ROW_BLOCK = 1 << 20  # pixels coloured per block by flow_to_color
 
 
+def flow_key(side: int = 64) -> np.ndarray:
+    """The colour key of :func:`flow_to_color`: uint8 RGB [side, side, 3], a disc of the colour wheel
+    (direction = hue, white centre, full colour at the rim = ``max_mag``), white outside the disc."""
+    c = (side - 1) / 2.0
+    ys, xs = np.mgrid[0:side, 0:side].astype(np.float64)
+    fx, fy = xs - c, ys - c
+    key = flow_to_color(np.stack([fx, fy]), max_mag=c)
+    key[np.hypot(fx, fy) > c] = 255
+    return key
+
+
+def with_flow_key(picture: np.ndarray, side: int = 64, margin: int = 8) -> np.ndarray:
+    """``picture`` [H, W, 3] (a :func:`flow_to_color` image) with :func:`flow_key` in its top-right corner
+    (in place; left as is when the picture is too small to hold it)."""
+    h, w = picture.shape[:2]
+    side = min(side, h // 3, w // 3)
+    if side < 16:
+        return picture
+    picture[margin:margin + side, w - margin - side:w - margin] = flow_key(side)
+    return picture
+
+
 def _magnitude(flow: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(mag, finite magnitudes, fx, fy, bad)`` of a flow block [2, h, W] in float64 (non-finite -> 0)."""
     fx, fy = flow[0].astype(np.float64), flow[1].astype(np.float64)
