@@ -73,7 +73,13 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
 
     m = model.match(a, b, POINTS)
     assert isinstance(m, MatchResult) and m.points.shape == (4, 2) and m.confidence.shape == (4,)
-    assert bool(((m.confidence >= 0) & (m.confidence <= 1)).all())
+    if res.confidence is None:  # no confidence: every match is trusted alike
+        assert torch.equal(m.confidence, torch.ones(4))
+    else:  # the confidence of the result at each point's cell (grid or pixel), not merely a number in [0, 1]
+        c = res.confidence[0]  # [h, w]
+        sx, sy = (W / c.shape[1], H / c.shape[0])
+        cells = c[(POINTS[:, 1] / sy).long(), (POINTS[:, 0] / sx).long()]  # [4]
+        torch.testing.assert_close(m.confidence, cells.clamp(0, 1), atol=1e-6, rtol=0)
     torch.testing.assert_close(m.points, POINTS + _at(flow, POINTS), atol=1e-4, rtol=0)  # the flow at the points
     again = model.match_from(res, POINTS)
     torch.testing.assert_close(again.points, m.points, atol=1e-4, rtol=0)

@@ -192,7 +192,7 @@ def candidate_sensitivity(model_name: str = "doduo", size=(480, 720), noise=(1e-
     from doduo.io import normalize, to_pair
 
     left, right, _ = data.stereo_motorcycle()
-    model = doduo.load(model_name, resolution=size)
+    model = doduo.load(model_name, resolution=size, refine=None)  # the network itself: its .net
     net = model.net
     a, b = to_pair(left, right)
     x = normalize(torch.cat([model._resize(a, size), model._resize(b, size)], 0))  # [2, 3, H, W]

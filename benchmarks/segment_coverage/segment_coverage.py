@@ -133,7 +133,7 @@ def run_vtest(n_pairs: int, log) -> dict:
 
     import doduo
 
-    net = doduo.load().net.eval()
+    net = doduo.load(refine=None).net.eval()  # the network itself (the default is refined: no .net)
     segmenters = {c: FeatureSegmenter(clusters=c, max_segments=MAX_SEGMENTS, seed=SEED)
                   for c in sorted({m["clusters"] for m in METHODS.values()})}
     acc = {name: {"moving": 0, "moving_in_view": 0, "any": 0, "selected": 0, "selected_in_view": 0,

@@ -36,10 +36,6 @@ class LiftedPairs:
     def __len__(self) -> int:
         return len(self.index)
 
-    def subset(self, keep: np.ndarray) -> "LiftedPairs":
-        """The pairs selected by a bool mask or index array over the M pairs."""
-        return LiftedPairs(self.src_pixels[keep], self.dst_pixels[keep], self.p_src[keep], self.p_dst[keep], self.index[keep])
-
 
 def check_depth(depth: np.ndarray, name: str = "depth") -> np.ndarray:
     """Validate a depth map ``[H, W]`` -> float64 with invalid entries (<= 0 or non-finite) set to 0."""

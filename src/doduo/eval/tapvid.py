@@ -24,7 +24,7 @@ import io
 import os
 import pickle
 from dataclasses import dataclass
-from typing import Iterator, Union
+from typing import Union
 
 import numpy as np
 from PIL import Image
@@ -206,12 +206,6 @@ def prepare_video(name: str, entry: dict, query_mode: str = "first", resolution:
     else:
         raise ValueError(f"unknown query_mode {query_mode!r}; use 'first' or 'strided'")
     return TapVidVideo(name, resize_video(entry["video"], resolution), q, p, o)
-
-
-def iter_videos(data: dict[str, dict], query_mode: str = "first", resolution: tuple[int, int] = (256, 256)) -> Iterator[TapVidVideo]:
-    """Prepare every video of a loaded dataset, in its stored order."""
-    for name, entry in data.items():
-        yield prepare_video(name, entry, query_mode, resolution)
 
 
 def write_tapvid_pickle(path: Union[str, os.PathLike], videos: dict[str, dict]) -> None:

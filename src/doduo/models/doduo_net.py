@@ -133,10 +133,6 @@ class DoduoNet(nn.Module):
         both = self.encode_image(torch.cat([src, dst], 0), _cat(sem_src, sem_dst))
         return self.match_states(both.take(0, b), both.take(b, 2 * b), upsample)
 
-    def forward_backward(self, src: torch.Tensor, dst: torch.Tensor, upsample: bool = True) -> tuple[NetOutput, NetOutput]:
-        """Flows src->dst and dst->src from one transformer pass (the transformer is symmetric)."""
-        return self.match_states(self.encode_image(src), self.encode_image(dst), upsample, bidirectional=True)
-
 
 PRIOR_STRIDES = (STRIDE, 2 * STRIDE)  # the accepted values of DoduoNet's prior_stride
 
