@@ -17,7 +17,7 @@ HUB_REPO = "stevetod/doduo"
 DEFAULT_SOURCE = BundledFile(DEFAULT_WEIGHTS)
 # the refined default's network working size (docs/training.md, "The network's working size"): the network
 # finds the large displacement at this size, DIS makes it pixel-precise at the input size
-DEFAULT_NETWORK_SIZE = {"max_side": 320, "prior_stride": 16}
+DEFAULT_NETWORK_SIZE = {"max_side": 256, "prior_stride": 16}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
