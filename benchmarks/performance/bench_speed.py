@@ -33,6 +33,7 @@ HERE = Path(__file__).resolve().parent
 SIZES = ("256x256", "480x848", "720x1280", "1080x1920", "2160x3840")
 CONTENDERS = ("default", "network", "dis", "authors")
 AUTHORS_MAX_PIXELS = 480 * 848
+SLOW, SLOW_ONE_ROUND = ("network", "authors"), 480 * 848  # these run one round from this many pixels on
 
 
 def child(kind: str, h: int, w: int, threads: int) -> dict:
@@ -106,7 +107,7 @@ def main() -> None:
     ap.add_argument("--sizes", nargs="+", default=list(SIZES))
     ap.add_argument("--contenders", nargs="+", default=list(CONTENDERS), choices=CONTENDERS)
     ap.add_argument("--rounds", type=int, default=3, help="alternated rounds (the network alone and the authors' "
-                                                           "algorithm run one round at sizes over 480x848: minutes each)")
+                                                           "algorithm run one round from 480x848 on: 20 s to minutes a call)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", type=Path, default=None)
     args = ap.parse_args()
@@ -122,8 +123,8 @@ def main() -> None:
             for c in args.contenders:
                 if c == "authors" and h * w > AUTHORS_MAX_PIXELS:
                     continue
-                if r > 0 and c in ("network", "authors") and h * w > AUTHORS_MAX_PIXELS:
-                    continue
+                if r > 0 and c in SLOW and h * w >= SLOW_ONE_ROUND:
+                    continue  # seconds to minutes per call: one round
                 res = measure(c, size, args.threads)
                 print(f"round {r + 1}: {c} at {size}: {res['seconds']:.3f} s, peak {res['peak_rss_mb']:.0f} MB", flush=True)
                 if (c, size) not in best or res["seconds"] < best[(c, size)]["seconds"]:

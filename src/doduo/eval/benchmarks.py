@@ -111,6 +111,10 @@ def model_label(name: str, options: Mapping[str, object]) -> str:
         parts.append("x".join(str(int(v)) for v in options["resolution"]))
     if "max_pixels" in options:
         parts.append(f"max_pixels {options['max_pixels'] or 0}")
+    if "max_side" in options:
+        parts.append(f"max_side {options['max_side'] or 'none'}")
+    if "prior_stride" in options:
+        parts.append(f"prior_stride {options['prior_stride']}")
     return f"{name} ({', '.join(parts)})" if parts else name
 
 
