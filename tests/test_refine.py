@@ -129,14 +129,17 @@ def test_refined_model_keeps_its_own_resolution_policy():
 def test_frames_path_equals_the_pair_path(loaded_model):
     """``predict_frames_bidirectional`` (the query encoded once) gives each pair's ``predict_bidirectional``."""
     img = cv2.resize(coffee(), (160, 128), interpolation=cv2.INTER_AREA)
-    frames = [np.roll(img, (3, 5), axis=(0, 1)), np.roll(img, (-4, 9), axis=(0, 1))]
+    # six frames: one full batch of frame_batch = 4 and a partial one, each split back into its frames, in order
+    frames = [np.roll(img, (3 * k - 6, 5 + 2 * k), axis=(0, 1)) for k in range(6)]
     for model in (loaded_model("doduo"), loaded_model("doduo", refine=None)):
         many = list(model.predict_frames_bidirectional(img, frames))
-        assert len(many) == 2
+        assert len(many) == 6
         for (fwd, bwd), frame in zip(many, frames):
             one_fwd, one_bwd = model.predict_bidirectional(img, frame)
             torch.testing.assert_close(fwd.flow, one_fwd.flow, atol=2e-3, rtol=0)
             torch.testing.assert_close(bwd.flow, one_bwd.flow, atol=2e-3, rtol=0)
-            assert fwd.working_size == one_fwd.working_size == (128, 160)
+            torch.testing.assert_close(fwd.coarse_flow, one_fwd.coarse_flow, atol=2e-3, rtol=0)
+            torch.testing.assert_close(fwd.confidence, one_fwd.confidence, atol=2e-3, rtol=0)
+            assert fwd.flow.shape[0] == 1 and fwd.working_size == one_fwd.working_size == (128, 160)
     with pytest.raises(ValueError, match="differs from the query"):
         list(loaded_model("doduo").predict_frames_bidirectional(img, [img[:64]]))

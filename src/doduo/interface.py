@@ -59,6 +59,21 @@ class FlowResult:
     working_size: Optional[tuple[int, int]] = None
     refine_size: Optional[tuple[int, int]] = None
 
+    def split(self) -> list["FlowResult"]:
+        """One result per batch item (views of this one's tensors), in order."""
+        def item(t, i):
+            return None if t is None else t[i:i + 1]
+
+        out = []
+        for i in range(self.flow.shape[0]):
+            m = self.matching
+            if m is not None:
+                m = Matching(*(item(getattr(m, f), i) for f in ("flow", "prob_max", "corr_max", "index", "prob", "keep")))
+            out.append(FlowResult(flow=item(self.flow, i), coarse_flow=item(self.coarse_flow, i),
+                                  confidence=item(self.confidence, i), candidate_mask=item(self.candidate_mask, i),
+                                  stride=self.stride, matching=m, working_size=self.working_size, refine_size=self.refine_size))
+        return out
+
 
 @dataclass
 class MatchResult:

@@ -125,7 +125,8 @@ class DoduoModel(CorrespondenceModel):
 
     @torch.no_grad()
     def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
-        """:meth:`predict_bidirectional` of ``query`` with each frame; the query is encoded once.
+        """:meth:`predict_bidirectional` of ``query`` with each frame; the query is encoded once and the
+        frames run ``frame_batch`` at a time (frames are read that far ahead).
 
         Equal (to float rounding) to calling :meth:`predict_bidirectional` per frame.
         """
@@ -133,9 +134,21 @@ class DoduoModel(CorrespondenceModel):
         h, w = q.shape[-2:]
         size = self.plan(h, w)
         qs = self._encode(self._resize(q, size).to(self.device))
+        pending: list[torch.Tensor] = []
+
+        def flush() -> Iterator[tuple[FlowResult, FlowResult]]:  # frame_batch frames per network call
+            batch = torch.cat(pending, 0)
+            pending.clear()
+            fwd, bwd = self._both_ways(qs.expand(batch.shape[0]), self._encode(batch), (h, w), size)
+            yield from zip(fwd.split(), bwd.split())
+
         for frame in frames:
             f = check_frame_size(single_pair(to_batch(frame), "predict_frames_bidirectional"), (h, w))
-            yield self._both_ways(qs, self._encode(self._resize(f, size).to(self.device)), (h, w), size)
+            pending.append(self._resize(f, size).to(self.device))
+            if len(pending) >= self.frame_batch:
+                yield from flush()
+        if pending:
+            yield from flush()
 
     # ------------------------------------------------------------------ sparse
     def _sparse(self, out: NetOutput, p_work: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
