@@ -50,12 +50,17 @@ def model():
 
 @pytest.fixture(scope="module")
 def network(model):
-    """The shipped network alone (what ``doduo.load(refine=None)`` gives), the default model's base."""
+    """The shipped network alone (what ``doduo.load(refine=None)`` gives): the default model's base network,
+    at its own policy (the refined default runs it at 256 px with the prior on the 1/16 grid)."""
     from doduo.model import DoduoModel
     from doduo.refine import RefinedModel
 
     assert isinstance(model, RefinedModel) and isinstance(model.base, DoduoModel) and model.name == "doduo+dis"
-    return model.base
+    alone = doduo.load(refine=None)  # the same weights at the network's own policy (input size, prior on the flow grid)
+    assert isinstance(alone, DoduoModel) and alone.max_side is None and alone.net.prior_stride == 8
+    for key, t in model.base.net.state_dict().items():
+        assert torch.equal(t, alone.net.state_dict()[key]), key
+    return alone
 
 
 def photo(size: tuple[int, int] = (256, 320)) -> np.ndarray:
