@@ -32,6 +32,7 @@ def test_bench_speed_runs_and_reports_ratios(tmp_path):
     assert f"{ratio:.1f}×" in res.stdout and "| 64x96 |" in out.with_suffix(".md").read_text()
 
 
+@pytest.mark.slow  # about a minute: it decodes the whole clip
 @pytest.mark.skipif(not VTEST.is_file(), reason="needs opencv-doc's vtest.avi (scripts/setup.sh installs it)")
 def test_segment_coverage_runs(tmp_path):
     run("benchmarks/segment_coverage/segment_coverage.py", "--pairs", "1", "--other-pairs", "0", "--out", str(tmp_path / "r"))

@@ -113,3 +113,17 @@ def test_match_names_both_sizes(tmp_path, capsys):
     assert "network at 128x80, refinement at 224x144" in captured.err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["working_size"] == [80, 128] and summary["refine_size"] == [144, 224]
+
+
+def test_a_growing_side_bounds_large_inputs_by_a_share_of_their_side():
+    from doduo.baselines.simple import ZeroFlow
+    from doduo.interface import GrowingSide
+
+    m = ZeroFlow()
+    m.multiple, m.max_side = 16, GrowingSide(256, 0.25, 512)
+    assert m.working_size(480, 848) == (144, 256)  # 848 / 4 < 256: the base bound
+    assert m.working_size(1080, 1920) == (272, 480)  # 1920 / 4 = 480
+    assert m.working_size(2160, 3840) == (288, 512)  # capped at the limit
+    assert m.working_size(128, 160) == (128, 160)  # smaller than the bound: as is
+    with pytest.raises(ValueError, match="GrowingSide needs"):
+        GrowingSide(512, 0.25, 256)

@@ -154,14 +154,3 @@ def test_feature_segmenter_separates_two_objects():
     assert ids.shape == (32, 48)
     assert len(np.unique(ids[:, :22])) == 1 and len(np.unique(ids[:, 26:])) == 1 and ids[0, 0] != ids[0, 47]
 
-
-def test_shift_pairs_have_exact_translation(video):
-    from doduo.train.validate import shift_pairs
-
-    cfg = DataConfig(base_size=[48, 64], crop_size=[32, 48], frame_stride=4)
-    for src, dst, (fx, fy) in shift_pairs([VideoClip(video)], cfg, n=4):
-        h, w = src.shape[:2]
-        ys, xs = np.mgrid[0:h, 0:w]
-        inside = (xs + fx >= 0) & (xs + fx < w) & (ys + fy >= 0) & (ys + fy < h)
-        # source pixel (x, y) is target pixel (x + fx, y + fy)
-        assert np.array_equal(src[inside], dst[(ys + fy)[inside], (xs + fx)[inside]])

@@ -42,6 +42,17 @@ def candidates() -> dict[str, dict]:
     return out
 
 
+SELECTED = "max_side 256, prior_stride 16"  # the rule's first choice (selection.json)
+
+
+def growing_candidates() -> dict[str, dict]:
+    """Item 3's candidates (docs/training.md, "Winning back large inputs"): a network side that grows."""
+    from doduo.interface import GrowingSide
+
+    return {f"growing L/{d} (256..512), prior_stride 16": {"max_side": GrowingSide(256, 1 / d, 512), "prior_stride": 16}
+            for d in (4, 3)}
+
+
 def timing_pair() -> tuple[np.ndarray, np.ndarray]:
     """The bundled example pair (Middlebury Motorcycle, a real stereo pair) resized to 480x848."""
     import cv2
@@ -88,7 +99,8 @@ def timings(names: list[str], rounds: int = 3) -> dict[str, float]:
     cv2.setNumThreads(2)
     a, b = timing_pair()
     ga, gb = (cv2.cvtColor(x, cv2.COLOR_RGB2GRAY) for x in (a, b))
-    models = {n: doduo.load(**candidates()[n]) for n in names}
+    every = {**candidates(), **growing_candidates()}
+    models = {n: doduo.load(**every[n]) for n in names}
     fns = {"dis": lambda: cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM).calc(ga, gb, None)}
     fns.update({n: (lambda m=m: m.flow(a, b)) for n, m in models.items()})
     best = {n: float("inf") for n in fns}
@@ -117,7 +129,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", required=True, type=Path)
     ap.add_argument("--timing-only", action="store_true", help="only (re)measure the 480x848 times and decide")
+    ap.add_argument("--no-timing", action="store_true", help="with --growing: score only (time later, on a quiet machine)")
+    ap.add_argument("--growing", action="store_true", help="item 3: score the growing-side candidates against the "
+                                                             "selected one (results under 'growing')")
     args = ap.parse_args()
+    if args.growing:
+        return main_growing(args.json, score=not args.timing_only, decide_now=not args.no_timing)
     results = json.loads(args.json.read_text()) if args.json.is_file() else {}
     results.setdefault("scores", {})
     results["command"] = "python benchmarks/network_size/select_network_size.py --json " + str(args.json)
@@ -141,6 +158,38 @@ def main() -> None:
         t = results["seconds_480x848"][n]
         print(f"{n}: relative {results.get('relative', {}).get(n, 1.0):.3f}, {t:.3f} s at 480x848 ({t / dis:.1f}x DIS)")
     print(f"selected: {results['selected']}")
+
+
+def main_growing(path: Path, score: bool = True, decide_now: bool = True) -> None:
+    """Item 3's rule: a growing candidate replaces the selected one only if both its relative score and its
+    1080x1920 score are lower, within the speed gate."""
+    results = json.loads(path.read_text())
+    torch.set_num_threads(2)
+    grow = results.setdefault("growing", {"scores": {}})
+    if score:
+        sets = {"192x256": selection_pairs()}
+        sets.update({f"{h}x{w}": p for (h, w), p in user_size_pairs().items()})
+        for name, options in growing_candidates().items():
+            if name not in grow["scores"]:
+                print(name, flush=True)
+                grow["scores"][name] = score_candidate(options, sets)
+                save(path, results)
+    if not decide_now:
+        return
+    secs = timings(["max_side 256, prior_stride 16", *growing_candidates()])
+    grow["seconds_480x848"] = {n: round(t, 4) for n, t in secs.items()}
+    ref, sel = results["scores"][REFERENCE], results["scores"][SELECTED]
+    best, best_rel = SELECTED, results["relative"][SELECTED]
+    for name, scores in grow["scores"].items():
+        rel = float(np.mean([scores[k]["score"] / ref[k]["score"] for k in ref]))
+        grow.setdefault("relative", {})[name] = round(rel, 4)
+        fast = secs[name] <= SPEED_LIMIT * secs["dis"]
+        if fast and rel < best_rel and scores["1080x1920"]["score"] < sel["1080x1920"]["score"]:
+            best, best_rel = name, rel
+        print(f"{name}: relative {rel:.3f}, 1080x1920 {scores['1080x1920']['score']:.2f} px, {secs[name]:.3f} s at 480x848")
+    grow["selected"] = best
+    save(path, results)
+    print(f"selected: {best}")
 
 
 if __name__ == "__main__":

@@ -28,6 +28,28 @@ from .io import ImageLike, to_pair
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
 
 
+@dataclass(frozen=True)
+class GrowingSide:
+    """A ``max_side`` that grows with large inputs: the longer side is bounded by
+    ``clamp(L * fraction, base, limit)`` for an input whose longer side is L (inputs shorter than the
+    bound keep their size).
+
+    Example: ``GrowingSide(256, 0.25, 512)`` bounds inputs up to 1024 px at 256, a 1920-px input at 480.
+    """
+
+    base: int
+    fraction: float
+    limit: int
+
+    def __post_init__(self):
+        if not (0 < self.base <= self.limit) or not (0 < self.fraction <= 1):
+            raise ValueError(f"GrowingSide needs 0 < base <= limit and 0 < fraction <= 1, got {self}")
+
+    def __call__(self, longer: int) -> float:
+        """The bound on the longer side for an input whose longer side is ``longer``."""
+        return min(max(longer * self.fraction, self.base), self.limit)
+
+
 class PixelBudgetWarning(UserWarning):
     """An input was downscaled to fit the model's pixel budget (``max_pixels``)."""
 
@@ -147,7 +169,8 @@ class CorrespondenceModel(nn.Module):
             multiples of ``multiple`` run at their own size; others are resized to the nearest
             multiples (at least ``multiple``) and the flow is rescaled back to input pixels.
         max_side: when set (and ``resolution`` is None), inputs whose longer side exceeds it are
-            downscaled so that it fits, keeping the aspect ratio.
+            downscaled so that it fits, keeping the aspect ratio; a :class:`GrowingSide` makes the bound
+            grow with large inputs.
         max_pixels: the pixel budget: when set (and ``resolution`` is None), inputs whose working
             size would exceed this many pixels are downscaled to fit, keeping the aspect ratio, with a
             :class:`PixelBudgetWarning`. None or 0 = no budget (``doduo.load`` sets
@@ -172,8 +195,9 @@ class CorrespondenceModel(nn.Module):
         self.resolution = tuple(int(r) for r in resolution) if resolution is not None else None
         if self.resolution is not None and (len(self.resolution) != 2 or any(r % self.multiple or r <= 0 for r in self.resolution)):
             raise ValueError(f"resolution must be (H, W) with positive multiples of {self.multiple}, got {resolution}")
-        if max_side is not None and (not isinstance(max_side, numbers.Real) or not max_side > 0):
-            raise ValueError(f"max_side must be a positive number or None, got {max_side!r}")
+        if max_side is not None and not isinstance(max_side, GrowingSide) and (
+                not isinstance(max_side, numbers.Real) or not max_side > 0):
+            raise ValueError(f"max_side must be a positive number, a GrowingSide or None, got {max_side!r}")
         if max_pixels is not None and (not isinstance(max_pixels, numbers.Real) or not max_pixels >= 0):
             raise ValueError(f"max_pixels must be a positive number, or 0 / None for no budget, got {max_pixels!r}")
         self.max_side = max_side
@@ -200,8 +224,9 @@ class CorrespondenceModel(nn.Module):
             return self.resolution
         m = self.multiple
         scale = 1.0
-        if self.max_side is not None and max(h, w) > self.max_side:
-            scale = self.max_side / max(h, w)
+        bound = self.max_side(max(h, w)) if isinstance(self.max_side, GrowingSide) else self.max_side
+        if bound is not None and max(h, w) > bound:
+            scale = bound / max(h, w)
         size = (max(m, int(round(h * scale / m)) * m), max(m, int(round(w * scale / m)) * m))
         if budget and size[0] * size[1] > budget:  # the largest multiples of m within the budget
             scale = min(scale, math.sqrt(budget / (h * w)))

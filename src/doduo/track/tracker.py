@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from ..interface import CorrespondenceModel
+from ..interface import CorrespondenceModel, GrowingSide
 from ..eval.tracking_protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
@@ -34,7 +34,8 @@ def working_side(model: CorrespondenceModel, max_side: Optional[int]):
     """
     old = model.max_side
     if max_side and model.resolution is None:
-        model.max_side = int(max_side) if old is None else min(int(old), int(max_side))
+        own = None if old is None or isinstance(old, GrowingSide) else int(old)  # a growing bound yields to the tracker's
+        model.max_side = int(max_side) if own is None else min(own, int(max_side))
     try:
         yield model
     finally:
