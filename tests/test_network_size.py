@@ -63,10 +63,11 @@ def test_the_default_runs_its_network_at_its_own_size_and_refines_at_the_input_s
     assert set(opts) == {"max_side", "prior_stride"}
     m = fast_default
     assert m.base.max_side == opts["max_side"] and m.base.net.prior_stride == opts["prior_stride"]
-    side = opts["max_side"]
-    h, w = 2 * side, 3 * side  # larger than the network's side
-    nh, nw = m.working_size(h, w)
-    assert max(nh, nw) <= side + 8 and m.refine_size(h, w) == (h, w)
+    for h, w in ((480, 848), (1080, 1920)):
+        side = m.base.max_side(max(h, w))  # 256 up to 1024-px inputs, then a quarter of the side
+        nh, nw = m.working_size(h, w)
+        assert max(nh, nw) <= side + 8 and m.refine_size(h, w) == (h, w)
+    assert m.working_size(480, 848) == (144, 256) and m.working_size(1080, 1920) == (272, 480)
     # the network alone (the paper's method) keeps its own size: the input under the pixel budget
     alone = doduo.load(refine=None)
     assert alone.max_side is None and alone.net.prior_stride == 8 and alone.working_size(480, 640) == (480, 640)
@@ -78,7 +79,7 @@ def test_a_known_shift_is_recovered_through_the_small_network(fast_default):
     src, dst = shifted_pair()
     big = np.kron(src, np.ones((2, 2, 1), np.uint8)), np.kron(dst, np.ones((2, 2, 1), np.uint8))  # 288x448, shift doubled
     res = fast_default.predict(*big)
-    assert res.refine_size == (288, 448) and max(res.working_size) <= fast_default.base.max_side + 8
+    assert res.refine_size == (288, 448) and res.working_size == (160, 256)
     flow = res.flow[0].numpy()  # [2, H, W] input pixels
     inner = flow[:, 24:-24, 24:-40]
     err = np.hypot(inner[0] - 2 * SHIFT[0], inner[1] - 2 * SHIFT[1])

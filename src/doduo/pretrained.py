@@ -5,6 +5,7 @@ from pathlib import Path
 from typing import Optional
 
 from .backbones import build_backbone, get_backbone_spec
+from .interface import GrowingSide
 from .model import DoduoModel
 from .models.doduo_net import DoduoNet, check_prior_stride
 from .models.semantic_flow import SemanticFlowNet
@@ -15,9 +16,11 @@ from .weights.sources import BundledFile, CacheFile, HubSource, MissingWeightsEr
 DEFAULT_WEIGHTS = "doduo_dinov2s14.safetensors"
 HUB_REPO = "stevetod/doduo"
 DEFAULT_SOURCE = BundledFile(DEFAULT_WEIGHTS)
-# the refined default's network working size (docs/training.md, "The network's working size"): the network
-# finds the large displacement at this size, DIS makes it pixel-precise at the input size
-DEFAULT_NETWORK_SIZE = {"max_side": 256, "prior_stride": 16}
+# the refined default's network working size (docs/training.md, "The network's working size" and "Winning
+# back large inputs"): 256 px on the longer side up to 1024-px inputs, a quarter of the input's side above
+# (at most 512), the prior on the 1/16 grid; the network finds the large displacement at this size, DIS
+# makes it pixel-precise at the input size
+DEFAULT_NETWORK_SIZE = {"max_side": GrowingSide(256, 0.25, 512), "prior_stride": 16}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
