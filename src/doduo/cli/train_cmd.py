@@ -73,7 +73,7 @@ def _cache(args: argparse.Namespace) -> int:
     from ..train import load_config
     from ..train.precompute import precompute_cache
     from ..train.media import discover_clips
-    from ..train.trainer import build_network
+    from ..train.network import build_network
 
     cfg = load_config(args.config, args.overrides)
     if cfg.threads > 0:

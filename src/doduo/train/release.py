@@ -78,7 +78,7 @@ def release_run(run: str | os.PathLike, out: str | os.PathLike, snapshot: Option
         raise FileNotFoundError(f"{run} is not a run folder (no {record.name})")
     cfg = load_config(record)
     if net is None:
-        from .trainer import build_network
+        from .network import build_network
 
         net, _ = build_network(cfg)
     if snapshot is not None:

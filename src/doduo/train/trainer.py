@@ -30,6 +30,7 @@ from .resume_state import CKPT_NAME, load_checkpoint, save_checkpoint
 from .config import TrainConfig, validate
 from .data import PositionSampler, one_hot_segments
 from ..distributed import DistInfo, all_reduce_mean, any_rank, barrier, cleanup, init_distributed
+from .network import build_network
 from .release import save_trained_weights
 from .features import SemanticProvider
 from .run_log import MetricsLog
@@ -73,24 +74,6 @@ def make_loader(dataset: Dataset, cfg: TrainConfig, start: int, rank: int = 0, w
     sampler = PositionSampler(start, cfg.optim.steps, cfg.data.batch_size, rank, world)
     return DataLoader(dataset, batch_size=cfg.data.batch_size, sampler=sampler, num_workers=cfg.data.num_workers,
                       worker_init_fn=_ignore_interrupts if cfg.data.num_workers > 0 else None)
-
-
-def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tuple[nn.Module, nn.Module]:
-    """``(DoduoNet, frozen backbone)`` for ``cfg.model`` (the backbone is shared with the prior)."""
-    from ..backbones import build_backbone
-    from ..models.doduo_net import DoduoNet
-
-    backbone = backbone if backbone is not None else build_backbone(cfg.model.backbone)
-    net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio,
-                   upsampler=cfg.model.upsampler)
-    if cfg.model.init:
-        from ..models.upsampler import UPSAMPLER_PREFIX
-        from ..weights import PRIOR_PREFIX, load_into, read_weights
-
-        sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
-        load_into(net, {k: v for k, v in sd.items() if not k.startswith(PRIOR_PREFIX)}, cfg.model.init,
-                  optional=(PRIOR_PREFIX, UPSAMPLER_PREFIX))  # a learned upsampler added to weights trained without one starts as bilinear
-    return net, backbone
 
 
 class Trainer:
