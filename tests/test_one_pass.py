@@ -18,7 +18,7 @@ from fakes import TinyBackbone
 
 from doduo.baselines.opencv_flow import DISFlow
 from doduo.conventions import grid_points
-from doduo.eval.tracking_protocol import match_with_backward
+from doduo.track.protocol import match_with_backward
 from doduo.io import read_flo
 from doduo.model import DoduoModel
 from doduo.models.doduo_net import DoduoNet

@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 from typing import Optional
 
-from ..eval.tracking_protocol import FB_THRESHOLD
+from ..track.protocol import FB_THRESHOLD
 from .common import (DODUO_METHOD_HELP, add_model_options, load_model_from_args, method_options, model_name, positive_float,
                      positive_int)
 

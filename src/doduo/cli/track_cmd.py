@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..eval.tracking_protocol import FB_THRESHOLD
+from ..track.protocol import FB_THRESHOLD
 from .common import add_model_options, check_outputs, load_model_from_args, nonnegative_int, positive_float, positive_int
 
 

@@ -5,7 +5,7 @@ is matched directly against the query frame and the prediction is the match of t
 
 * **Oracle AJ** (what the authors' default scoring reported): predicted occlusion := ground truth.
 * **Honest AJ**: occlusion predicted by the model with a forward-backward check (and optionally a
-  confidence threshold), see :func:`doduo.eval.tracking_protocol.predict_occlusion`.
+  confidence threshold), see :func:`doduo.track.protocol.predict_occlusion`.
 
 δ_avg (``average_pts_within_thresh``) and AD do not depend on the occlusion prediction.
 """
@@ -19,7 +19,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..interface import CorrespondenceModel
-from .tracking_protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
+from ..track.protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .metrics import THRESHOLDS, average_distance, compute_tapvid_metrics
 from .tapvid import TapVidVideo, pixel_to_raster, raster_to_pixel
 

@@ -2,7 +2,7 @@
 
 Frames are streamed with OpenCV one at a time (a long video is never held in memory); every frame
 is matched directly against the query frame, and a point is visible when the forward-backward round
-trip returns within a threshold (see :mod:`doduo.eval.tracking_protocol`). Coordinates are doduo pixels of
+trip returns within a threshold (see :mod:`doduo.track.protocol`). Coordinates are doduo pixels of
 the video frames: (x, y), pixel centres at integers.
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ import torch
 from tqdm.auto import tqdm
 
 from ..interface import CorrespondenceModel, GrowingSide
-from ..eval.tracking_protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
+from .protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
 DEFAULT_MAX_SIDE = 256  # `doduo track`'s working resolution: longer side, as TAP-Vid's 256x256 protocol
