@@ -4,7 +4,7 @@ import pytest
 import skimage.data
 
 from doduo.baselines.opencv_flow import DISFlow, FarnebackFlow
-from doduo.registry import build
+from doduo.hub import build
 
 
 def _pair(dx, dy, size=192):

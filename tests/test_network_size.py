@@ -12,7 +12,7 @@ from skimage.data import coffee
 import doduo
 from doduo.cli import main
 from doduo.models.doduo_net import DoduoNet, coarse_prior_tokens
-from doduo.registry import get_spec
+from doduo.hub import get_spec
 
 SHIFT = (12, -6)  # (x, y) px: a source pixel (x, y) is at (x + 12, y - 6) in the target
 

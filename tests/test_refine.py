@@ -89,7 +89,7 @@ def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     assert isinstance(network, DoduoModel) and network.name == "doduo"
     assert not isinstance(loaded_model("dis"), RefinedModel)
     img = np.ascontiguousarray(coffee()[:100, :130])  # not multiples of 16: the network runs resized
-    from doduo.registry import get_spec
+    from doduo.hub import get_spec
 
     same_network = loaded_model("doduo", refine=None, **get_spec("doduo").refined_options)  # the default's network size
     res, raw = default.predict(img, img), same_network.predict(img, img)

@@ -13,7 +13,7 @@ import doduo
 from doduo.backbones import BACKBONES, MissingWeightsError, build_backbone
 from doduo.cli import main
 from doduo.interface import CorrespondenceModel
-from doduo.registry import MODELS, UnknownNameError, downloadable, get_spec, specs
+from doduo.hub import MODELS, UnknownNameError, downloadable, get_spec, specs
 from doduo.weights.sources import BundledFile, CacheFile, NoWeights, UrlSource
 
 SHIFT = 8  # px, the content moves right

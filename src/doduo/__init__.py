@@ -9,7 +9,14 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .interface import CorrespondenceModel, FlowResult, MatchResult
-from .registry import DEFAULT_MODEL, UnknownNameError, list_models
+from .registry import DEFAULT_MODEL, UnknownNameError
+
+
+def list_models(pattern: "str | None" = None) -> list:
+    """Names accepted by :func:`load`, sorted (``pattern``: an ``fnmatch`` filter); see :mod:`doduo.hub`."""
+    from .hub import list_models as names
+
+    return names(pattern)
 
 
 def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> CorrespondenceModel:

@@ -6,7 +6,7 @@ from typing import Optional
 
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
 from .refine import RefinedModel, make_refiner
-from .registry import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
+from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
 
 _NAME_DEFAULT = object()  # ``refine`` not given: the registered name's default
 

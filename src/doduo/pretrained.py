@@ -9,7 +9,7 @@ from .interface import GrowingSide
 from .model import DoduoModel
 from .models.doduo_net import DoduoNet, check_prior_stride
 from .models.semantic_flow import SemanticFlowNet
-from .registry import get_spec, register_model
+from .registry import MODELS, register_model
 from .weights import PRIOR_PREFIX, WeightsError, load_into, read_weights
 from .weights.sources import BundledFile, CacheFile, HubSource, MissingWeightsError, PathLike, cache_dir
 
@@ -58,7 +58,7 @@ def weights_file(name: str) -> Optional[Path]:
     package (``doduo``), a checkpoint path as given; None for other names (baselines, downloaded
     weights) or a missing file."""
     try:
-        source = get_spec(name).weights
+        source = MODELS.get(name).weights
     except KeyError:
         path = Path(name)
         return path if path.is_file() else None

@@ -6,9 +6,9 @@ A builder registers its name with a decorator where it is defined::
     class ZeroFlow(CorrespondenceModel): ...
 
 A model builder is called as ``builder(device=..., **options)`` and returns a
-:class:`doduo.interface.CorrespondenceModel`. The modules holding model builders
-(:mod:`doduo.pretrained`, :mod:`doduo.baselines`) are imported the first time a name is listed or
-looked up, so ``import doduo`` stays cheap. Where a spec's weights come from is a structured
+:class:`doduo.interface.CorrespondenceModel`. This module knows no entries and imports none: the
+entries register themselves, and :mod:`doduo.hub` imports the built-in ones and answers lookups
+(``list_models``, ``get_spec``, ``build``, ``downloadable``); ``import doduo`` imports neither. Where a spec's weights come from is a structured
 source of :mod:`doduo.weights.sources`, which describes, locates and (only when asked) downloads them.
 """
 from __future__ import annotations
@@ -143,26 +143,17 @@ class ModelSpec(Spec):
     refined_options: dict = field(default_factory=dict)
 
     def describe_weights(self) -> str:
+        """Where the weights come from, in one line (the prior named; :func:`doduo.hub.describe_weights` adds
+        where the prior's own weights come from)."""
         text = self.weights.describe(self.name)
-        if self.prior is None:
-            return text
-        from .backbones import get_backbone_spec
-
-        return f"{text} (+ {self.prior} prior: {get_backbone_spec(self.prior).describe_weights()})"
+        return text if self.prior is None else f"{text} (+ the {self.prior} prior)"
 
     def build(self, device: str = "cpu", **options):
         """Instantiate the model."""
         return self.builder(device=device, **{**self.options, **options})
 
 
-def _import_model_builders() -> None:
-    """Import the modules whose ``@register_model`` decorators fill :data:`MODELS` (cached by Python)."""
-    from . import pretrained  # noqa: F401
-    from .baselines import opencv_flow, simple  # noqa: F401
-
-
-MODELS: Registry[ModelSpec] = Registry("model", ModelSpec, populate=_import_model_builders,
-                                       hint=" or pass a checkpoint path")
+MODELS: Registry[ModelSpec] = Registry("model", ModelSpec, hint=" or pass a checkpoint path")  # filled by the entries
 DEFAULT_MODEL = "doduo"
 
 
@@ -170,32 +161,3 @@ def register_model(name: str, description: str, **fields) -> Callable[[Callable]
     """Decorator: register a model builder as ``name`` (``fields``: ``weights``, ``license``, ``options``, ``prior``,
     ``refine``, ``refined_options``)."""
     return MODELS.add(name, description, **fields)
-
-
-def list_models(pattern: Optional[str] = None) -> list[str]:
-    """Names accepted by :func:`doduo.load`, sorted; ``pattern`` filters them (``fnmatch``, e.g. ``"dino*"``)."""
-    return MODELS.names(pattern)
-
-
-def get_spec(name: str) -> ModelSpec:
-    """The :class:`ModelSpec` of a model name; :class:`UnknownNameError` naming the choices otherwise."""
-    return MODELS.get(name)
-
-
-def specs() -> list[ModelSpec]:
-    """Every model spec, in :func:`list_models` order."""
-    return list(MODELS)
-
-
-def build(name: Optional[str] = None, device: str = "cpu", **options):
-    """Instantiate a registered model by name (None: :data:`DEFAULT_MODEL`)."""
-    return get_spec(name or DEFAULT_MODEL).build(device=device, **options)
-
-
-def downloadable() -> dict[str, Spec]:
-    """Models and backbones whose weights have an online source, by name (what ``doduo download`` takes)."""
-    from .backbones.catalog import BACKBONES
-
-    found = {s.name: s for s in (*MODELS, *BACKBONES) if s.weights.online}
-    return dict(sorted(found.items()))
-

@@ -31,7 +31,7 @@ def _run_match(args: argparse.Namespace) -> int:
 
 
 def _run_download(args: argparse.Namespace) -> int:
-    from doduo.registry import downloadable
+    from doduo.hub import downloadable
 
     print(downloadable()[args.name].download())
     return 0
@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no status messages on stderr (the summary still prints)")
     p.set_defaults(func=_run_match)
     d = sub.add_parser("download", help="fetch weights from their online source (needs network)")
-    from doduo.registry import downloadable
+    from doduo.hub import downloadable
 
     d.add_argument("name", choices=list(downloadable()))
     d.set_defaults(func=_run_download)

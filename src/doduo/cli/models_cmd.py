@@ -5,12 +5,12 @@ import argparse
 
 
 def _run(args: argparse.Namespace) -> int:
-    from doduo.registry import DEFAULT_MODEL, specs
+    from doduo.hub import DEFAULT_MODEL, describe_weights, specs
 
     for s in specs():
         mark = " (default)" if s.name == DEFAULT_MODEL else ""
         refine = f"\n    refined by default: {s.refine} (doduo.load(..., refine=None) / --refine none: without)" if s.refine else ""
-        print(f"{s.name}{mark}\n    {s.description}\n    weights: {s.describe_weights()}" + refine
+        print(f"{s.name}{mark}\n    {s.description}\n    weights: {describe_weights(s)}" + refine
               + (f"\n    licence: {s.license}" if s.license else ""))
     return 0
 
