@@ -176,7 +176,7 @@ def main_growing(path: Path, score: bool = True, decide_now: bool = True) -> Non
                 save(path, results)
     if not decide_now:
         return
-    secs = timings(["max_side 256, prior_stride 16", *growing_candidates()])
+    secs = timings([SELECTED, *growing_candidates()])
     grow["seconds_480x848"] = {n: round(t, 4) for n, t in secs.items()}
     ref, sel = results["scores"][REFERENCE], results["scores"][SELECTED]
     best, best_rel = SELECTED, results["relative"][SELECTED]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Iterable, Iterator, Optional, Sequence
 
 import numpy as np
@@ -82,19 +82,18 @@ class FlowResult:
     refine_size: Optional[tuple[int, int]] = None
 
     def split(self) -> list["FlowResult"]:
-        """One result per batch item (views of this one's tensors), in order."""
-        def item(t, i):
-            return None if t is None else t[i:i + 1]
+        """One result per batch item (views of this one's tensors, the rest shared), in order."""
+        return [_batch_item(self, i) for i in range(self.flow.shape[0])]
 
-        out = []
-        for i in range(self.flow.shape[0]):
-            m = self.matching
-            if m is not None:
-                m = Matching(*(item(getattr(m, f), i) for f in ("flow", "prob_max", "corr_max", "index", "prob", "keep")))
-            out.append(FlowResult(flow=item(self.flow, i), coarse_flow=item(self.coarse_flow, i),
-                                  confidence=item(self.confidence, i), candidate_mask=item(self.candidate_mask, i),
-                                  stride=self.stride, matching=m, working_size=self.working_size, refine_size=self.refine_size))
-        return out
+
+def _batch_item(obj, i: int):
+    """A dataclass with every tensor field sliced to batch item ``i`` (nested dataclasses too), the rest as is."""
+    def item(v):
+        if isinstance(v, torch.Tensor):
+            return v[i:i + 1]
+        return _batch_item(v, i) if isinstance(v, Matching) else v
+
+    return replace(obj, **{f.name: item(getattr(obj, f.name)) for f in fields(obj)})
 
 
 @dataclass
@@ -237,6 +236,11 @@ class CorrespondenceModel(nn.Module):
             up = math.sqrt(self.min_pixels / (h * w))
             size = (max(m, math.ceil(h * up / m) * m), max(m, math.ceil(w * up / m) * m))
         return size
+
+    def describe_sizes(self, h: int, w: int) -> str:
+        """Where the model runs for an (h, w) input, in words (status lines): ``"network at WxH"``."""
+        nh, nw = self.working_size(h, w)
+        return f"network at {nw}x{nh}"
 
     def budget_notice(self, h: int, w: int) -> Optional[str]:
         """A one-line notice when the pixel budget downscales an (h, w) input, else None."""

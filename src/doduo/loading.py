@@ -19,11 +19,12 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
     registered = str(name_or_path) in MODELS
     if not registered and not Path(name_or_path).exists():
         raise UnknownNameError(f"{name_or_path!r} is neither a model name ({', '.join(list_models())}) nor an existing file")
+    spec = get_spec(str(name_or_path)) if registered else None
     if refine is _NAME_DEFAULT:  # a name's own default; weights files: none
-        refine = get_spec(str(name_or_path)).refine if registered else None
+        refine = spec.refine if spec is not None else None
     refiner = make_refiner(refine)  # an unknown value fails before the model is built
-    if registered and refiner is not None:  # the network's own working size under refinement (the caller's wins)
-        for key, value in get_spec(str(name_or_path)).refined_options.items():
+    if spec is not None and refiner is not None:  # the network's own working size under refinement (the caller's wins)
+        for key, value in spec.refined_options.items():
             options.setdefault(key, value)
     if registered:
         model = build(str(name_or_path), device=device, **options)

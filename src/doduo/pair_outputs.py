@@ -41,7 +41,7 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
         raise ValueError(f"output folder {out} exists and is not a folder; give a folder path")
     a, b = to_pair(src, dst)
     hw = tuple(a.shape[-2:])
-    say(f"running {model.name} on the {hw[1]}x{hw[0]} pair: {describe_sizes(model, *hw)} ...")
+    say(f"running {model.name} on the {hw[1]}x{hw[0]} pair: {model.describe_sizes(*hw)} ...")
     t0 = time.perf_counter()
     res = model.predict(a, b)
     say(f"inference took {time.perf_counter() - t0:.1f} s; writing {out}/ ...")
@@ -69,7 +69,6 @@ def _publish(stage: Path, out: Path, files: list[str]) -> None:
 
 def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Tensor, out: Path, n_points: int) -> dict:
     """Every file of :func:`write_pair_outputs` for the result ``res`` of the pair ``a``, ``b``, written into ``out``."""
-    hw = tuple(a.shape[-2:])
     written: list[str] = []
 
     def save(name: str, write: Callable[[Path], None]) -> None:
@@ -91,7 +90,7 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
     summary = {
         "model": model.name,
         "size": list(a8.shape[:2]),
-        "working_size": list(res.working_size or model.working_size(*hw)),  # the network's
+        "working_size": list(res.working_size),  # the network's
         "refine_size": None if res.refine_size is None else list(res.refine_size),
         "mean_flow_xy": [float(flow[0].mean()), float(flow[1].mean())],
         "median_confidence": float(m.confidence.median()),
@@ -99,17 +98,6 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
-
-
-def describe_sizes(model: CorrespondenceModel, h: int, w: int) -> str:
-    """Where each stage of ``model`` runs for an (h, w) input, in words (for status lines)."""
-    nh, nw = model.working_size(h, w)
-    text = f"network at {nw}x{nh}"
-    refine_size = getattr(model, "refine_size", None)
-    if refine_size is not None:
-        rh, rw = refine_size(h, w)
-        text += f", refinement at {rw}x{rh}"
-    return text
 
 
 def _to_uint8(image: torch.Tensor) -> np.ndarray:

@@ -114,6 +114,11 @@ class RefinedModel(CorrespondenceModel):
         """The (H, W) the network runs at for an (h, w) input (its own policy applied to :meth:`refine_size`)."""
         return self.base.working_size(*self.refine_size(h, w))
 
+    def describe_sizes(self, h: int, w: int) -> str:
+        """The network's working size and the refinement's, in words (status lines)."""
+        rh, rw = self.refine_size(h, w)
+        return f"{super().describe_sizes(h, w)}, refinement at {rw}x{rh}"
+
     def budget_notice(self, h: int, w: int) -> Optional[str]:
         """The network's pixel-budget notice for an (h, w) input (the refinement has no budget), else None."""
         return self.base.budget_notice(*self.refine_size(h, w))

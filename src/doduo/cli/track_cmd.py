@@ -44,10 +44,8 @@ def _run(args: argparse.Namespace) -> int:
     model = load_model_from_args(args)
     max_side = DEFAULT_MAX_SIDE if args.max_side is None else args.max_side
     if not args.quiet:
-        from doduo.pair_outputs import describe_sizes
-
         with working_side(model, max_side):
-            sizes = describe_sizes(model, info["height"], info["width"])
+            sizes = model.describe_sizes(info["height"], info["width"])
         print(f"tracking {len(points)} points of frame {args.query_frame} through {info['frames']} frames "
               f"({info['width']}x{info['height']}): {sizes}", flush=True)
     writer = OverlayWriter(overlay_path, info["fps"], len(points)) if overlay_path else None

@@ -13,6 +13,8 @@ from typing import Mapping, Union
 import numpy as np
 import torch
 
+from ..models.network import STRIDE
+
 
 def file_sha256(path: Union[str, os.PathLike]) -> str:
     """SHA-256 of a file's bytes (streamed)."""
@@ -40,7 +42,7 @@ def model_sha256(model: object) -> str:
     if isinstance(net, torch.nn.Module):
         for name, t in net.state_dict().items():
             _update_tensor(h, name, t)
-        if getattr(net, "prior_stride", 8) != 8:  # the prior on a coarser grid: other candidates, other results
+        if getattr(net, "prior_stride", STRIDE) != STRIDE:  # the prior on a coarser grid: other candidates, other results
             h.update(f"|prior_stride={net.prior_stride}".encode())
     for key in ("max_side", "resolution"):  # a set working size changes the results (unset: the input's own)
         value = getattr(model, key, None)
