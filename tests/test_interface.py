@@ -66,20 +66,19 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
     res = model.predict(a, b)
     assert isinstance(res, FlowResult) and torch.equal(res.flow, flow) and res.working_size == (H, W)
     assert (res.coarse_flow is not None) == has_grid
-    if has_grid:  # the 1/8 grid in input pixels, with its confidence and candidate matching
+    if has_grid:  # the 1/8 grid in input pixels, with its peak probability and candidate matching
         assert res.coarse_flow.shape == (1, 2, H // 8, W // 8) and res.stride == (8.0, 8.0)
-        assert res.confidence.shape == (1, H // 8, W // 8) and res.matching is not None
+        assert res.peak_probability.shape == (1, H // 8, W // 8) and res.matching is not None
         assert res.matching.flow.shape == (1, (H // 8) * (W // 8), 2)
+    assert res.confidence.shape == (1, H, W) and res.visible.shape == (1, H, W) and res.visible.dtype == torch.bool
+    assert float(res.confidence.min()) >= 0 and float(res.confidence.max()) <= 1
 
     m = model.match(a, b, POINTS)
     assert isinstance(m, MatchResult) and m.points.shape == (4, 2) and m.confidence.shape == (4,)
-    if res.confidence is None:  # no confidence: every match is trusted alike
-        assert torch.equal(m.confidence, torch.ones(4))
-    else:  # the confidence of the result at each point's cell (grid or pixel), not merely a number in [0, 1]
-        c = res.confidence[0]  # [h, w]
-        sx, sy = (W / c.shape[1], H / c.shape[0])
-        cells = c[(POINTS[:, 1] / sy).long(), (POINTS[:, 0] / sx).long()]  # [4]
-        torch.testing.assert_close(m.confidence, cells.clamp(0, 1), atol=1e-6, rtol=0)
+    # the confidence and visibility of the result at each (integer) point, not merely numbers in [0, 1]
+    at = (0, POINTS[:, 1].long(), POINTS[:, 0].long())
+    torch.testing.assert_close(m.confidence, res.confidence[at], atol=2e-3, rtol=0)
+    assert torch.equal(m.visible, res.visible[at])
     torch.testing.assert_close(m.points, POINTS + _at(flow, POINTS), atol=1e-4, rtol=0)  # the flow at the points
     again = model.match_from(res, POINTS)
     torch.testing.assert_close(again.points, m.points, atol=1e-4, rtol=0)
@@ -101,7 +100,7 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
     torch.testing.assert_close(back.points, model.match(b, a, there.points).points, atol=1e-3, rtol=0)
 
     if name == "zero":
-        assert not flow.any() and torch.equal(m.points, POINTS) and bool((m.confidence == 1).all())
+        assert not flow.any() and torch.equal(m.points, POINTS)
     if name in SHIFT_TOLERANCE:
         tol = SHIFT_TOLERANCE[name]
         assert float(_interior_error(flow, SHIFT).median()) < tol

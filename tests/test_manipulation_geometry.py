@@ -76,5 +76,6 @@ def test_cycle_confidence_of_a_consistent_model_is_one():
 
     flow, conf = CorrespondencePolicy(FixedFlowModel((0.0, 0.0)), PolicyConfig(confidence="cycle")).correspondence(rgb, rgb)
     assert flow.shape == (16, 16, 2) and np.allclose(conf, 1.0)
-    with pytest.raises(ValueError, match="confidence"):
-        CorrespondencePolicy(FixedFlowModel((0.0, 0.0)), PolicyConfig(confidence="model")).correspondence(rgb, rgb)
+    model = FixedFlowModel((0.0, 0.0))
+    _, conf = CorrespondencePolicy(model, PolicyConfig(confidence="model")).correspondence(rgb, rgb)
+    np.testing.assert_allclose(conf, model.predict(rgb, rgb).confidence[0].numpy())  # the model's calibrated confidence

@@ -80,10 +80,15 @@ def test_write_pair_outputs_runs_the_network_once_and_writes_the_same_files(tiny
     # predict encodes the two images as one batch, match one at a time: float rounding, amplified by
     # the soft-argmax of random weights (the shipped model gave identical files at 500 x 741)
     np.testing.assert_allclose(new.points.numpy(), old.points.numpy(), atol=1e-3)
-    np.testing.assert_allclose(new.confidence.numpy(), old.confidence.numpy(), atol=1e-4)
+    np.testing.assert_allclose(new.confidence.numpy(), old.confidence.numpy(), atol=5e-3)  # (and the 60 x 90 resampling)
     with Image.open(tmp_path / "matches.png") as im:
-        np.testing.assert_array_equal(np.asarray(im), draw_matches(a, b, pts, new.points.numpy()))
-    assert summary["median_confidence"] == pytest.approx(float(old.confidence.median()), abs=1e-4)
+        np.testing.assert_array_equal(np.asarray(im), draw_matches(a, b, pts, new.points.numpy(), confidence=new.confidence.numpy()))
+    np.testing.assert_array_equal(np.load(tmp_path / "confidence.npy"), res.confidence[0].numpy())
+    np.testing.assert_array_equal(np.load(tmp_path / "visible.npy"), res.visible[0].numpy())
+    c = summary["confidence"]
+    assert c["mean"] == pytest.approx(float(res.confidence.mean()), abs=1e-6) and c["tolerance_px"] == res.tolerance_px
+    assert c["share_at_least_0.9"] == pytest.approx(float((res.confidence >= 0.9).float().mean()), abs=1e-6)
+    assert c["quantiles"]["p50"] == pytest.approx(float(res.confidence.median()), abs=1e-3)
     assert json.loads((tmp_path / "summary.json").read_text()) == summary
 
 

@@ -151,11 +151,11 @@ def test_tiny_inputs_run_at_a_minimum_working_size(tmp_path, model, recipe_sd):
     r1, r2 = model.predict(img, dst), model2.predict(img, dst)
     assert r1.flow.shape == (1, 2, 64, 64) and r1.working_size == (96, 96)
     assert float((r1.flow - r2.flow).abs().max()) > 0.1  # the flow network matters
-    assert float(r1.confidence.min()) < 0.999
+    assert float(r1.peak_probability.min()) < 0.999
     old1, old2 = (doduo.model.DoduoModel(m.net) for m in (model, model2))
     old1.min_pixels = old2.min_pixels = 0  # the former behaviour: one candidate per cell
     o1, o2 = old1.predict(img, dst), old2.predict(img, dst)
-    assert torch.equal(o1.flow, o2.flow) and float(o1.confidence.min()) == 1.0
+    assert torch.equal(o1.flow, o2.flow) and float(o1.peak_probability.min()) == 1.0
     with pytest.raises(ValueError, match="single candidate"):
         doduo.load(str(tmp_path / "other.pth"), resolution=(64, 64))
 

@@ -67,7 +67,7 @@ class _Recorder(CorrespondenceModel):
         self.calls.append((int(np.asarray(src)[0, 0, 0]), int(np.asarray(dst)[0, 0, 0])))
         p = np.asarray(points, np.float32)
         import torch
-        return MatchResult(torch.from_numpy(p), torch.ones(len(p)))
+        return MatchResult(torch.from_numpy(p), torch.ones(len(p)), torch.ones(len(p), dtype=torch.bool))
 
 
 def test_each_frame_matched_directly_against_query_frame():

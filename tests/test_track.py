@@ -164,3 +164,27 @@ def test_cli_track_reports_working_resolution(tmp_path, video, capsys):
     assert main(["track", str(video), "--grid", "2", "-o", str(tmp_path / "r"), "--model", "zero", "--overlay", "none",
                  "--max-side", "64"]) == 0
     assert "network at 64x48" in capsys.readouterr().out
+
+
+def test_visibility_rules_flag_an_occluder():
+    """A square pasted over part of the scene from frame 4 on: the model's call hides the points under it."""
+    import doduo
+    from doduo.track import track_points
+    from doduo.track.protocol import predict_occlusion
+
+    video = _pan_array().copy()  # [T, H, W, 3]
+    rng = np.random.default_rng(0)
+    square = (rng.random((40, 40, 3)) * 255).astype(np.uint8)
+    video[4:, 30:70, 50:90] = square  # covers these pixels of frames 4..7
+    xy = np.array([[70.0, 50.0], [60.0, 45.0], [20.0, 20.0], [110.0, 80.0]])  # two under the square later, two open
+    model = doduo.load()
+    res = track_points(model, video, np.c_[np.zeros(4), xy], visibility="model")
+    hidden, open_ = res.visible[5:, :2], res.visible[1:, 2:]
+    assert hidden.mean() < 0.25 and open_.mean() > 0.8
+    both = track_points(model, video, np.c_[np.zeros(4), xy], visibility="both")
+    assert not (both.visible & ~res.visible).any()  # "both" hides at least what the model's call hides
+    with pytest.raises(ValueError, match="visibility rule"):
+        track_points(model, video, np.c_[np.zeros(4), xy], visibility="magic")
+    occ = predict_occlusion(np.zeros((2, 2)), np.zeros(2), np.ones(2), (4, 4), None, visible_call=np.array([True, False]),
+                            rule="model")
+    assert occ.tolist() == [False, True]

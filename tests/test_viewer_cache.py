@@ -46,7 +46,8 @@ def test_cached_answers_equal_match_after_resizing(model, pair, session):
     ref = model.match(*pair, p)
     got = session.query.answer(p)
     np.testing.assert_allclose(got.target, ref.points.numpy(), atol=1e-3, rtol=0)
-    np.testing.assert_allclose(got.confidence, ref.confidence.numpy(), atol=1e-6, rtol=0)
+    # the confidence of predict (the dense pass the viewer caches) at each point's pixel, as match_from gives it
+    np.testing.assert_allclose(got.confidence, model.match_from(model.predict(*pair), p).confidence.numpy(), atol=1e-6, rtol=0)
 
 
 def test_max_side_policy_is_followed(pair):
@@ -106,7 +107,7 @@ def test_generic_model_uses_its_dense_flow():
     p = _points(64, 48, n=10)
     a = s.query.answer(p)
     np.testing.assert_array_equal(a.target, p)
-    np.testing.assert_array_equal(a.confidence, 1.0)
+    np.testing.assert_array_equal(a.confidence, zero.match_from(zero.predict(src, dst), p).confidence.numpy())
     np.testing.assert_array_equal(a.fb_error, 0.0)
     assert s.query.point_json(3, 4)["candidates"] is None
 
@@ -174,7 +175,7 @@ def test_full_doduo_network_in_the_official_layout(official_ckpt):
     ref = model.match(*pair, p)
     a = s.query.answer(p)
     np.testing.assert_allclose(a.target, ref.points.numpy(), atol=1e-3, rtol=0)
-    np.testing.assert_allclose(a.confidence, ref.confidence.numpy(), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(a.confidence, model.match_from(model.predict(*pair), p).confidence.numpy(), atol=1e-5, rtol=0)
     mask = model.predict(*pair, with_mask=True).candidate_mask[0].numpy()
     for n in range(12 * 16):
         assert set(s.inspection.candidates.of(n)[0].tolist()) == set(np.flatnonzero(~mask[n]).tolist())

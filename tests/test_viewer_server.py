@@ -82,7 +82,8 @@ def test_point_equals_match(setup):
         assert status == 200, j
         ref = model.match(*pair, np.array([[x, y]]))
         np.testing.assert_allclose(j["target"], ref.points[0].numpy(), atol=1e-3)
-        assert j["confidence"] == pytest.approx(float(ref.confidence[0]), abs=1e-6)
+        dense = model.match_from(model.predict(*pair), np.array([[x, y]], np.float32))  # the cached dense pass
+        assert j["confidence"] == pytest.approx(float(dense.confidence[0]), abs=1e-6)
         assert sum(j["candidates"]["prob"]) == pytest.approx(1.0, abs=1e-4)
         assert all(0 <= c < 960 for c in j["candidates"]["cells"])
 
@@ -96,7 +97,8 @@ def test_match_many_points(setup):
     j = json.loads(body)
     ref = model.match(*pair, np.array(pts, np.float32))
     np.testing.assert_allclose(j["points"], ref.points.numpy(), atol=1e-3)
-    np.testing.assert_allclose(j["confidence"], ref.confidence.numpy(), atol=1e-6)
+    dense = model.match_from(model.predict(*pair), np.array(pts, np.float32))  # the cached dense pass
+    np.testing.assert_allclose(j["confidence"], dense.confidence.numpy(), atol=1e-6)
     assert len(j["fb_error"]) == 3
 
 

@@ -21,9 +21,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .conventions import full_to_low_coords, outside_image, sample
+from .confidence import Calibration, dense_cues, generic_calibration, normalised_grey
+from .conventions import outside_image, sample
 from .models.matching import Matching
-from .io import ImageLike, to_pair
+from .io import ImageLike, to_batch, to_pair
 
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
 
@@ -62,7 +63,13 @@ class FlowResult:
         flow: ``[B, 2, H, W]`` float32 flow in input pixels (x, y), ``target = source + flow``.
         coarse_flow: ``[B, 2, h, w]`` flow on the model's coarse grid (one vector per grid cell,
             ``stride`` input pixels apart) in *input* pixels, or None for models without a grid.
-        confidence: ``[B, h, w]`` max matching probability per coarse cell (or ``[B, H, W]``), or None.
+        confidence: ``[B, H, W]`` per pixel, the calibrated probability that the pixel is visible in
+            the target and ``flow`` lands within ``tolerance_px`` of the truth (:mod:`doduo.confidence`);
+            None where it was not asked for (``predict(..., with_confidence=False)``).
+        visible: ``[B, H, W]`` bool, the model's call that the pixel is visible in the target (not
+            occluded, not out of view), beside ``confidence``; None with it.
+        peak_probability: ``[B, h, w]`` the network's largest candidate probability per grid cell (a
+            cue of the confidence, not a probability of being right), or None for models without one.
         candidate_mask: ``[B, h*w, h*w]`` bool, True = excluded candidate, only when requested.
         stride: input pixels per coarse cell along (x, y).
         matching: the sparse candidate matching at the working resolution
@@ -70,16 +77,20 @@ class FlowResult:
             for models with a semantic candidate set; None otherwise.
         working_size: the (H, W) the network ran at (a refined model's: its network's, as its candidate grid).
         refine_size: the (H, W) a refinement stage ran at (:mod:`doduo.refine`), or None without one.
+        tolerance_px: the error bound (input pixels) that ``confidence`` refers to, or None with it.
     """
 
     flow: torch.Tensor
     coarse_flow: Optional[torch.Tensor] = None
     confidence: Optional[torch.Tensor] = None
+    visible: Optional[torch.Tensor] = None
+    peak_probability: Optional[torch.Tensor] = None
     candidate_mask: Optional[torch.Tensor] = None
     stride: tuple[float, float] = (1.0, 1.0)
     matching: Optional[Matching] = None
     working_size: Optional[tuple[int, int]] = None
     refine_size: Optional[tuple[int, int]] = None
+    tolerance_px: Optional[float] = None
 
     def split(self) -> list["FlowResult"]:
         """One result per batch item (views of this one's tensors, the rest shared), in order."""
@@ -98,10 +109,18 @@ def _batch_item(obj, i: int):
 
 @dataclass
 class MatchResult:
-    """Matches of query points: ``points`` [N, 2] (x, y) in target pixels, ``confidence`` [N] in [0, 1]."""
+    """Matches of query points.
+
+    Attributes:
+        points: ``[N, 2]`` (x, y) in target pixels.
+        confidence: ``[N]`` the calibrated probability that the point is visible in the target and its
+            match within the calibration's tolerance (:mod:`doduo.confidence`).
+        visible: ``[N]`` bool, the model's call that the point is visible in the target.
+    """
 
     points: torch.Tensor
     confidence: torch.Tensor
+    visible: torch.Tensor
 
 
 def _points_tensor(points, size: Optional[Sequence[int]] = None) -> torch.Tensor:
@@ -153,6 +172,15 @@ def check_finite(t: torch.Tensor, what: str) -> torch.Tensor:
     return t
 
 
+def sample_judgement(res: FlowResult, p: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """A result's ``confidence`` [N] and ``visible`` [N] at points ``p`` [N, 2] (nearest pixel, border-clamped)."""
+    if res.confidence is None or res.visible is None:
+        raise ValueError("this result has no confidence: make it with predict(..., with_confidence=True)")
+    c = torch.stack([res.confidence[:1].float(), res.visible[:1].float()], 1)  # [1, 2, H, W]
+    v = sample(c, p[None].to(c.device), mode="nearest", padding="border")[0].cpu()  # [N, 2]
+    return v[:, 0].clamp(0, 1), v[:, 1] > 0.5
+
+
 class CorrespondenceModel(nn.Module):
     """Base class (a ``torch.nn.Module``): input conversion, resolution policy and the whole contract.
 
@@ -177,7 +205,8 @@ class CorrespondenceModel(nn.Module):
 
     The policy is held in the public attributes ``multiple``, ``resolution``, ``max_side`` and
     ``max_pixels`` (callers may change ``max_side`` between calls, e.g. :func:`doduo.track.working_side`);
-    ``device`` is where inputs are sent; ``name`` is the display name. ``min_pixels`` (a class or
+    ``device`` is where inputs are sent; ``name`` is the display name; ``calibration`` is the
+    :class:`~doduo.confidence.Calibration` of the confidence (None: the generic one). ``min_pixels`` (a class or
     instance attribute, default 0) is the smallest working area: smaller inputs run upscaled to it
     (Doduo sets it so that every coarse cell keeps at least two semantic candidates).
     """
@@ -202,6 +231,7 @@ class CorrespondenceModel(nn.Module):
         self.max_side = max_side
         self.max_pixels = int(max_pixels) if max_pixels else None
         self.device = torch.device("cpu")
+        self.calibration: Optional[Calibration] = None  # None: the generic one (see confidence_calibration)
         self.train(False)  # an inference model: eval mode until a caller asks otherwise
 
     def extra_repr(self) -> str:
@@ -273,12 +303,24 @@ class CorrespondenceModel(nn.Module):
         return self._predict(src, dst).flow
 
     @torch.no_grad()
-    def predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
-        """Full output (flow, coarse flow, confidence, optional candidate mask) in input pixels."""
-        return self._predict(src, dst, with_mask)
+    def predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False, with_confidence: bool = True) -> FlowResult:
+        """Full output in input pixels: flow, per-pixel ``confidence`` and ``visible``, coarse flow,
+        optional candidate mask.
+
+        The confidence needs the backward flow too (one batched pass for Doduo); ``with_confidence=False``
+        skips it (``confidence`` and ``visible`` are then None), as :meth:`flow` does.
+        """
+        if not with_confidence:
+            return self._predict(src, dst, with_mask)
+        a, b = to_pair(src, dst)
+        if with_mask:
+            fwd, bwd = self._predict(a, b, with_mask=True), self._predict(b, a)
+        else:
+            fwd, bwd = self._predict_bidirectional(a, b)
+        return self._judge(fwd, bwd, a, b)[0]
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
-        """:meth:`predict` in the caller's grad mode."""
+        """:meth:`predict` without the confidence, in the caller's grad mode."""
         a, b = to_pair(src, dst)
         h, w = a.shape[-2:]
         size = self.plan(h, w)
@@ -302,24 +344,72 @@ class CorrespondenceModel(nn.Module):
 
     def flow(self, src: ImageLike, dst: ImageLike) -> torch.Tensor:
         """Dense flow ``[B, 2, H, W]`` float32 in input pixels (x, y); ``target = source + flow``."""
-        return self.predict(src, dst).flow
+        return self.predict(src, dst, with_confidence=False).flow
+
+    # ----------------------------------------------------------------- confidence
+    @property
+    def confidence_calibration(self) -> Calibration:
+        """The :class:`~doduo.confidence.Calibration` of this model's confidence: ``calibration`` when
+        set (``doduo.load`` sets the one fitted for the model), else the generic one."""
+        return self.calibration if self.calibration is not None else generic_calibration()
+
+    def confidence_cues(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor,
+                        b: torch.Tensor) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """The cues (:func:`doduo.confidence.dense_cues`, each ``[B, H, W]``) of ``fwd`` (a -> b) and
+        ``bwd`` (b -> a), input-size results of images ``a``, ``b`` [B, 3, H, W]; for fitting a calibration."""
+        ga, gb = normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device))
+        out = []
+        for res, other, src, dst in ((fwd, bwd, ga, gb), (bwd, fwd, gb, ga)):
+            refined = res.refine_size is not None and res.coarse_flow is not None
+            out.append(dense_cues(src, dst, res.flow, other.flow, res.peak_probability,
+                                  res.coarse_flow if refined else None, res.stride))
+        return out[0], out[1]
+
+    def _judge(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """``fwd`` (a -> b) and ``bwd`` (b -> a), input-size results, with their confidence and visibility set."""
+        cal = self.confidence_calibration
+        for res, cues in zip((fwd, bwd), self.confidence_cues(fwd, bwd, a, b)):
+            res.confidence, res.visible = cal.confidence(cues), cal.visible(cues) > 0.5
+            res.tolerance_px = cal.tolerance_px
+        return fwd, bwd
 
     @torch.no_grad()
     def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
-        """Forward (src->dst) and backward (dst->src) results, in input pixels.
+        """Forward (src->dst) and backward (dst->src) results, in input pixels, each with its confidence.
 
-        The default runs :meth:`predict` both ways; Doduo overrides it with one batched pass (its
-        transformer is symmetric in its two inputs) whose results also carry their ``matching``.
+        Doduo runs both in one batched pass (its transformer is symmetric in its two inputs), and its
+        results also carry their ``matching``.
         """
-        return self.predict(src, dst), self.predict(dst, src)
+        a, b = to_pair(src, dst)
+        return self._judge(*self._predict_bidirectional(a, b), a, b)
 
+    def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """Both directions of input-size batches ``a``, ``b`` [B, 3, H, W], without the confidence
+        (the default runs :meth:`_predict` both ways; models override it with a shared pass)."""
+        return self._predict(a, b), self._predict(b, a)
+
+    @torch.no_grad()
     def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
         """:meth:`predict_bidirectional` of ``query`` with every frame, in order (models reuse the query's work).
 
-        Yields ``(forward, backward)`` per frame: query -> frame and frame -> query, in input pixels.
+        Yields ``(forward, backward)`` per frame: query -> frame and frame -> query, in input pixels,
+        each with its confidence.
         """
+        q = single_pair(to_batch(query), "predict_frames_bidirectional")
+        seen: list[torch.Tensor] = []
+
+        def remember(it: Iterable[ImageLike]) -> Iterator[torch.Tensor]:
+            for f in it:
+                seen.append(check_frame_size(single_pair(to_batch(f), "predict_frames_bidirectional"), q.shape[-2:]))
+                yield seen[-1]
+
+        for fwd, bwd in self._predict_frames_bidirectional(q, remember(frames)):
+            yield self._judge(fwd, bwd, q, seen.pop(0))
+
+    def _predict_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """Both directions of query ``q`` [1, 3, H, W] with each checked frame, without the confidence."""
         for frame in frames:
-            yield self.predict_bidirectional(query, frame)
+            yield self._predict_bidirectional(q, frame)
 
     @torch.no_grad()
     def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
@@ -379,19 +469,8 @@ class CorrespondenceModel(nn.Module):
         """:meth:`match_from` without the bounds check (points outside are clamped to the border)."""
         flow = result.flow[:1]
         f = sample(flow, p[None].to(flow.device), mode="bilinear", padding="border")[0].cpu()  # [N, 2]
-        conf = self._sample_confidence(result, p)
-        return MatchResult(points=p + f, confidence=conf)
-
-    def _sample_confidence(self, res: FlowResult, p: torch.Tensor) -> torch.Tensor:
-        if res.confidence is None:
-            return torch.ones(p.shape[0])
-        c = res.confidence[:1, None].float()  # [1, 1, h', w']
-        if c.shape[-2:] == res.flow.shape[-2:]:
-            q = p
-        else:
-            q = torch.stack([full_to_low_coords(p[:, 0], res.stride[0]), full_to_low_coords(p[:, 1], res.stride[1])], 1)
-        grid_conf = sample(c, q[None].to(c.device), mode="nearest")[0, :, 0].cpu()
-        return grid_conf.clamp(0, 1)
+        conf, visible = sample_judgement(result, p)
+        return MatchResult(points=p + f, confidence=conf, visible=visible)
 
     # ----------------------------------------------------------------- devices
     def to(self, *args, **kwargs) -> "CorrespondenceModel":

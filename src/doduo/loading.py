@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+from .confidence import shipped_calibration
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
 from .refine import RefinedModel, make_refiner
 from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
@@ -32,4 +33,8 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
         from .pretrained import model_from_file
 
         model = model_from_file(name_or_path, device=device, **options)
-    return model if refiner is None else RefinedModel(model, refiner)
+    if refiner is not None:
+        model = RefinedModel(model, refiner)
+    if registered:  # the confidence's calibration fitted for this model (weights files: the generic one)
+        model.calibration = shipped_calibration(model.name)
+    return model

@@ -13,9 +13,10 @@ from typing import Iterable, Iterator, Optional, Sequence
 import torch
 
 from .conventions import full_to_low_coords, low_to_full_coords, sample
+from .confidence import Grey, normalised_grey, point_cues
 from .interface import (CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, check_frame_size,
-                        single_pair)
-from .io import ImageLike, normalize, to_batch, to_pair
+                        sample_judgement, single_pair)
+from .io import ImageLike, normalize, to_batch
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
 from .precision import emulated_bf16, emulated_bf16_notice
@@ -99,16 +100,14 @@ class DoduoModel(CorrespondenceModel):
             h, w = out.flow_cells.shape[-2:]
             mask = dense_mask_from(out.matching, h * w)
         flow = check_finite(out.flow.float(), f"{self.name}'s flow")
-        return FlowResult(flow=flow, coarse_flow=out.flow_cells.float() * STRIDE, confidence=out.prob_max.float(),
+        return FlowResult(flow=flow, coarse_flow=out.flow_cells.float() * STRIDE, peak_probability=out.prob_max.float(),
                           candidate_mask=mask, stride=(STRIDE, STRIDE), matching=out.matching)
 
-    @torch.no_grad()
-    def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
-        """Forward (src->dst) and backward (dst->src) results from one batched call, in input pixels.
+    def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """Forward (a->b) and backward (b->a) results from one batched call, in input pixels.
 
         Each result carries its sparse ``matching`` (candidate sets and probabilities on the grid).
         """
-        a, b = to_pair(src, dst)
         h, w = a.shape[-2:]
         size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
@@ -123,14 +122,12 @@ class DoduoModel(CorrespondenceModel):
             r.working_size = size
         return results
 
-    @torch.no_grad()
-    def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
-        """:meth:`predict_bidirectional` of ``query`` with each frame; the query is encoded once and the
+    def _predict_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """Both directions of query ``q`` [1, 3, H, W] with each frame; the query is encoded once and the
         frames run ``frame_batch`` at a time (frames are read that far ahead).
 
-        Equal (to float rounding) to calling :meth:`predict_bidirectional` per frame.
+        Equal (to float rounding) to :meth:`_predict_bidirectional` per frame.
         """
-        q = single_pair(to_batch(query), "predict_frames_bidirectional")
         h, w = q.shape[-2:]
         size = self.plan(h, w)
         qs = self._encode(self._resize(q, size).to(self.device))
@@ -143,8 +140,7 @@ class DoduoModel(CorrespondenceModel):
             yield from zip(fwd.split(), bwd.split())
 
         for frame in frames:
-            f = check_frame_size(single_pair(to_batch(frame), "predict_frames_bidirectional"), (h, w))
-            pending.append(self._resize(f, size).to(self.device))
+            pending.append(self._resize(check_frame_size(frame, (h, w)), size).to(self.device))
             if len(pending) >= self.frame_batch:
                 yield from flush()
         if pending:
@@ -152,7 +148,7 @@ class DoduoModel(CorrespondenceModel):
 
     # ------------------------------------------------------------------ sparse
     def _sparse(self, out: NetOutput, p_work: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Flow [B, N, 2] (working pixels) and confidence [B, N] at working-resolution points [B, N, 2].
+        """Flow [B, N, 2] (working pixels) and peak probability [B, N] at working-resolution points [B, N, 2].
 
         From the 1/8 flow (equal to sampling the bilinear full-resolution flow), or from the
         full-resolution flow when the network has a learned upsampler (``out.flow`` then set).
@@ -184,15 +180,15 @@ class DoduoModel(CorrespondenceModel):
         Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
         :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
         """
-        if result.coarse_flow is None or result.confidence is None or not self.matches_from_coarse_flow:
+        if result.coarse_flow is None or not self.matches_from_coarse_flow:
             return super()._match_from(result, p)  # the dense flow, border-clamped as the sparse path
         h, w = result.flow.shape[-2:]
         size = tuple(result.working_size) if result.working_size is not None else (h, w)
         dev = result.coarse_flow.device
         q = full_to_low_coords(self._points_to_work(p, (h, w), size).to(dev), STRIDE)[None]  # [1, N, 2] grid coords
         f = sample(result.coarse_flow[:1].float(), q, mode="bilinear", padding="border")[0]  # [N, 2] input pixels
-        conf = sample(result.confidence[:1, None].float(), q, mode="nearest", padding="border")[0, :, 0]  # [N]
-        return MatchResult(points=(p.to(dev) + f).cpu(), confidence=conf.clamp(0, 1).cpu())
+        conf, visible = sample_judgement(result, p)
+        return MatchResult(points=(p.to(dev) + f).cpu(), confidence=conf, visible=visible)
 
     @torch.no_grad()
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
@@ -228,40 +224,56 @@ class DoduoModel(CorrespondenceModel):
         return self.net.upsampler is None
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
+        """Matches of ``p`` [N, 2] of query ``q01`` [1, 3, H, W] in each frame: one pass per frame for both
+        directions (the backward flow is a cue of the confidence); with ``backward``, ``(forward, backward)``."""
         h, w = q01.shape[-2:]
         up = not self.matches_from_coarse_flow  # a learned upsampler: sample the full flow
         size = self.plan(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)
         scale = torch.tensor([w / size[1], h / size[0]], device=self.device)
-        p_dev = p.to(self.device)
+        p_dev, q_grey = p.to(self.device), normalised_grey(q01.to(self.device))
+        cal = self.confidence_calibration
         pending: list[torch.Tensor] = []
 
+        def to_work(x: torch.Tensor) -> torch.Tensor:  # input-pixel points [n, N, 2] -> working pixels
+            return self._points_to_work(x, (h, w), size)
+
+        def judged(points: torch.Tensor, cues: dict) -> MatchResult:
+            return MatchResult(points=points.cpu(), confidence=cal.confidence(cues).clamp(0, 1).cpu(),
+                               visible=(cal.visible(cues) > 0.5).cpu())
+
+        def nearest_pixel(x: torch.Tensor) -> torch.Tensor:  # [n, N, 2] -> the pixel centres nearest, in the image
+            return torch.stack([x[..., 0].round().clamp(0, w - 1), x[..., 1].round().clamp(0, h - 1)], -1)
+
+        def cues_at(src: Grey, dst: Grey, there: NetOutput, back: NetOutput, pts: torch.Tensor) -> dict:
+            """Cues at the pixels nearest ``pts`` [n, N, 2] (a point's confidence is its pixel's, as the dense one)."""
+            px = nearest_pixel(pts)
+            f, peak = self._sparse(there, to_work(px))
+            f = f * scale
+            b = self._sparse(back, to_work(px + f))[0] * scale
+            return point_cues(src, dst, px, f, f + b, peak)
+
         def flush() -> Iterator:
-            batch = torch.cat(pending, 0)
+            frames_in = torch.cat(pending, 0).to(self.device)  # [n, 3, H, W] input size
             pending.clear()
-            n = batch.shape[0]
-            fs = self._encode(batch)
+            n = frames_in.shape[0]
+            fs = self._encode(self._resize(frames_in, size))
+            with self._autocast():
+                out, back = self.net.match_states(qs.expand(n), fs, upsample=up, bidirectional=True)
+            p_n = p_dev[None].expand(n, -1, -1)
+            pred = p_n + self._sparse(out, pw[None].expand(n, -1, -1))[0] * scale  # [n, N, 2] input pixels of the frames
+            query, grey = Grey(*(t.expand(n, -1, -1, -1) for t in q_grey)), normalised_grey(frames_in)
+            there = cues_at(query, grey, out, back, p_n)  # each [n, N]
             if backward:
-                with self._autocast():
-                    out, back = self.net.match_states(qs.expand(n), fs, upsample=up, bidirectional=True)
-            else:
-                out = self._pair(qs.expand(n), fs, upsample=up)
-            f, conf = self._sparse(out, pw[None].expand(n, -1, -1))
-            pred = p_dev[None] + f * scale  # [n, N, 2] input pixels of the frames
-            if backward:
-                pred_work = torch.stack([self._points_to_work(x, (h, w), size) for x in pred])  # [n, N, 2]
-                fb, conf_b = self._sparse(back, pred_work)
-                returned = pred + fb * scale  # [n, N, 2] input pixels of the query frame
+                returned = pred + self._sparse(back, to_work(pred))[0] * scale  # [n, N, 2] input pixels of the query frame
+                home = cues_at(grey, query, back, out, pred)
             for i in range(n):
-                fwd = MatchResult(points=pred[i].cpu(), confidence=conf[i].clamp(0, 1).cpu())
-                if backward:
-                    yield fwd, MatchResult(points=returned[i].cpu(), confidence=conf_b[i].clamp(0, 1).cpu())
-                else:
-                    yield fwd
+                fwd = judged(pred[i], {k: v[i] for k, v in there.items()})
+                yield (fwd, judged(returned[i], {k: v[i] for k, v in home.items()})) if backward else fwd
 
         for frame in frames:
-            pending.append(self._resize(check_frame_size(frame, (h, w)), size).to(self.device))
+            pending.append(check_frame_size(frame, (h, w)))
             if len(pending) >= self.frame_batch:
                 yield from flush()
         if pending:

@@ -19,7 +19,8 @@ from .io import ImageLike, to_pair, write_flo
 from .viz import draw_matches, flow_to_color, with_flow_key
 
 BLOCK_ROWS = 256  # picture conversions and warped.png run in blocks of rows (bounded memory for huge inputs)
-PAIR_FILES = ("flow.npy", "flow.flo", "flow.png", "warped.png", "matches.png", "summary.json")  # what is written
+PAIR_FILES = ("flow.npy", "flow.flo", "flow.png", "confidence.npy", "visible.npy", "warped.png", "matches.png",
+              "summary.json")  # what is written
 
 
 def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLike, out_dir: Union[str, Path],
@@ -31,8 +32,9 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     derived from that result.
 
     Files: ``flow.npy`` ([2, H, W] float32, x then y), ``flow.flo`` (Middlebury), ``flow.png``
-    (colour), ``matches.png`` (sampled correspondences), ``warped.png`` (target warped into the
-    source frame), ``summary.json``. Returns the summary. ``log``, when given, receives one-line
+    (colour), ``confidence.npy`` ([H, W] float32, :mod:`doduo.confidence`), ``visible.npy`` ([H, W]
+    bool), ``matches.png`` (sampled correspondences coloured by confidence), ``warped.png`` (target
+    warped into the source frame), ``summary.json`` (with the confidence's distribution). Returns the summary. ``log``, when given, receives one-line
     status messages (what runs, how long it took, what is written).
     """
     say = log or (lambda msg: None)
@@ -79,6 +81,8 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
     save("flow.npy", lambda p: np.save(p, flow))
     save("flow.flo", lambda p: write_flo(p, flow))
     save("flow.png", lambda p: Image.fromarray(with_flow_key(flow_to_color(flow))).save(p))  # colour key in the corner
+    save("confidence.npy", lambda p: np.save(p, res.confidence[0].float().cpu().numpy()))
+    save("visible.npy", lambda p: np.save(p, res.visible[0].cpu().numpy()))
     a8, b8 = _to_uint8(a[0]), _to_uint8(b[0])  # [H, W, 3]
     warped = np.empty_like(a8)  # filled in blocks of rows: bounded memory for huge inputs
     for r, block in warp_blocks(b[:1], res.flow[:1].cpu(), BLOCK_ROWS):
@@ -86,18 +90,30 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
     save("warped.png", lambda p: Image.fromarray(warped).save(p))
     pts = grid_points(*a8.shape[:2], max(1, round(n_points ** 0.5))).astype(np.float32)  # about n_points
     m = model.match_from(res, pts)  # the matches of the same pass, no second run
-    save("matches.png", lambda p: Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy())).save(p))
+    conf = m.confidence.numpy()
+    save("matches.png", lambda p: Image.fromarray(draw_matches(a8, b8, pts, m.points.numpy(), confidence=conf)).save(p))
     summary = {
         "model": model.name,
         "size": list(a8.shape[:2]),
         "working_size": list(res.working_size),  # the network's
         "refine_size": None if res.refine_size is None else list(res.refine_size),
         "mean_flow_xy": [float(flow[0].mean()), float(flow[1].mean())],
-        "median_confidence": float(m.confidence.median()),
+        "confidence": confidence_summary(res),
         "files": sorted(written + ["summary.json"]),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary
+
+
+def confidence_summary(res) -> dict:
+    """The distribution of a result's per-pixel confidence and visibility, for ``summary.json``."""
+    c = res.confidence[0].float().flatten()
+    q = torch.quantile(c[torch.randperm(len(c), generator=torch.Generator().manual_seed(0))[:1 << 20]].cpu(),
+                       torch.tensor([0.1, 0.25, 0.5, 0.75, 0.9]))  # (quantile needs at most 16M values)
+    return {"tolerance_px": res.tolerance_px, "mean": float(c.mean()),
+            "quantiles": {k: round(float(v), 4) for k, v in zip(("p10", "p25", "p50", "p75", "p90"), q)},
+            "share_at_least_0.9": float((c >= 0.9).float().mean()), "share_below_0.5": float((c < 0.5).float().mean()),
+            "share_visible": float(res.visible[0].float().mean())}
 
 
 def _to_uint8(image: torch.Tensor) -> np.ndarray:

@@ -22,7 +22,7 @@ import torch
 
 from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
 from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_frame_size, single_pair
-from .io import ImageLike, to_batch, to_pair
+from .io import ImageLike, to_batch
 
 REFINERS = ("dis",)  # the values of doduo.load's ``refine`` option (besides None)
 
@@ -85,8 +85,9 @@ class RefinedModel(CorrespondenceModel):
     """A model whose dense flow is refined by :class:`DISRefiner` at the input resolution.
 
     ``base`` keeps its own resolution policy (working size, pixel budget); its flow, in input pixels,
-    starts DIS on the input images. The coarse flow, confidence, candidate mask, matching and
-    ``working_size`` of a result are the base's (the network's grid, before refinement).
+    starts DIS on the input images. The coarse flow, peak probability, candidate mask, matching and
+    ``working_size`` of a result are the base's (the network's grid, before refinement); the confidence
+    is of the refined flow (it uses how far the refinement moved the network's flow as a cue).
     The sparse paths (``match``, ``match_frames``) sample the refined dense flow (the generic defaults).
 
     Args:
@@ -133,32 +134,26 @@ class RefinedModel(CorrespondenceModel):
 
     def _refined(self, res: FlowResult, src: torch.Tensor, dst: torch.Tensor) -> FlowResult:
         """``res`` with its flow [B, 2, H, W] refined on ``src``/``dst`` [B, 3, H, W] (the rest is the base's)."""
-        init = res.flow.float().permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 2]
+        init = res.flow.detach().float().permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 2]
         flows = [self.refiner(a, b, f) for a, b, f in zip(to_gray_u8(src), to_gray_u8(dst), init)]  # each [H, W, 2]
         flow = torch.from_numpy(np.stack(flows)).permute(0, 3, 1, 2).to(res.flow.device)  # [B, 2, H, W]
-        return FlowResult(flow=flow, coarse_flow=res.coarse_flow, confidence=res.confidence, candidate_mask=res.candidate_mask,
-                          stride=res.stride, matching=res.matching, working_size=res.working_size,
-                          refine_size=tuple(src.shape[-2:]))
+        return FlowResult(flow=flow, coarse_flow=res.coarse_flow, peak_probability=res.peak_probability,
+                          candidate_mask=res.candidate_mask, stride=res.stride, matching=res.matching,
+                          working_size=res.working_size, refine_size=tuple(src.shape[-2:]))
 
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
-        return self._refined(self.base.predict(src, dst, with_mask=with_mask), src, dst)
+        return self._refined(self.base._predict(src, dst, with_mask=with_mask), src, dst)
 
-    @torch.no_grad()
-    def predict_bidirectional(self, src: ImageLike, dst: ImageLike) -> tuple[FlowResult, FlowResult]:
-        """Both directions from the base's :meth:`predict_bidirectional` (one batched pass for Doduo), each refined."""
-        a, b = to_pair(src, dst)
+    def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """Both directions from the base's (one batched pass for Doduo), each refined."""
         h, w = a.shape[-2:]
         size = self.plan(h, w)  # this model's policy (e.g. a tracker's max_side), then the base's own
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
-        return self._refined_both(*self.base.predict_bidirectional(a, b), a, b, (h, w))
+        return self._refined_both(*self.base._predict_bidirectional(a, b), a, b, (h, w))
 
-    def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
-        """The base's :meth:`predict_frames_bidirectional` (Doduo encodes the query once), each result refined."""
-        q = single_pair(to_batch(query), "predict_frames_bidirectional")
-        yield from self._refined_frames(q, (single_pair(to_batch(f), "predict_frames_bidirectional") for f in frames))
-
-    def _refined_frames(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
-        """Refined ``(forward, backward)`` of query ``q`` [B, 3, H, W] with each frame, in input pixels.
+    def _predict_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """Refined ``(forward, backward)`` of query ``q`` [1, 3, H, W] with each frame, in input pixels:
+        the base's frames path (Doduo encodes the query once).
 
         This model's own policy first (e.g. a tracker's ``max_side``), then the base's.
         """
@@ -172,7 +167,7 @@ class RefinedModel(CorrespondenceModel):
                 resized.append(self._resize(check_frame_size(f, (h, w)), size).to(self.device))
                 yield resized[-1]
 
-        for fwd, bwd in self.base.predict_frames_bidirectional(qw, working(frames)):
+        for fwd, bwd in self.base._predict_frames_bidirectional(qw, working(frames)):
             yield self._refined_both(fwd, bwd, qw, resized.pop(0), (h, w))
 
     def _refined_both(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor,

@@ -106,20 +106,54 @@ def _colorize(flow: np.ndarray, max_mag: float) -> np.ndarray:
 
 
 def draw_matches(src: np.ndarray, dst: np.ndarray, p_src: np.ndarray, p_dst: np.ndarray,
-                 radius: int = 3) -> np.ndarray:
-    """Side-by-side RGB [H, W1 + W2, 3] with lines between matched points [N, 2] (x, y)."""
+                 radius: int = 3, confidence: Optional[np.ndarray] = None) -> np.ndarray:
+    """Side-by-side RGB [H, W1 + W2, 3] with lines between matched points [N, 2] (x, y).
+
+    Without ``confidence`` each match has its own hue. With ``confidence`` [N] in [0, 1], matches are
+    coloured from red (0) through yellow to green (1) (matplotlib's ``RdYlGn``); those below 0.5 get
+    a hollow source circle and no line, and a key is drawn in the lower left corner.
+    """
     h = max(src.shape[0], dst.shape[0])
     canvas = np.zeros((h, src.shape[1] + dst.shape[1], 3), np.uint8)
     canvas[: src.shape[0], : src.shape[1]] = src
     canvas[: dst.shape[0], src.shape[1]:] = dst
     n = len(p_src)
-    hues = (np.arange(n) * 180 / max(n, 1)).astype(np.uint8)
-    colors = cv2.cvtColor(np.stack([hues, np.full(n, 255, np.uint8), np.full(n, 255, np.uint8)], 1)[None], cv2.COLOR_HSV2RGB)[0]
+    if confidence is None:
+        hues = (np.arange(n) * 180 / max(n, 1)).astype(np.uint8)
+        colors = cv2.cvtColor(np.stack([hues, np.full(n, 255, np.uint8), np.full(n, 255, np.uint8)], 1)[None], cv2.COLOR_HSV2RGB)[0]
+        trusted = np.ones(n, bool)
+    else:
+        conf = np.clip(np.asarray(confidence, np.float64).reshape(-1), 0, 1)
+        colors, trusted = _trust_colors(conf), conf >= 0.5
     off = np.array([src.shape[1], 0], np.float32)
     for i, (a, b) in enumerate(zip(p_src, p_dst + off)):
         c = tuple(int(v) for v in colors[i])
         pa, pb = tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b)
-        cv2.line(canvas, pa, pb, c, 1, cv2.LINE_AA)
-        cv2.circle(canvas, pa, radius, c, -1, cv2.LINE_AA)
-        cv2.circle(canvas, pb, radius, c, -1, cv2.LINE_AA)
+        if trusted[i]:
+            cv2.line(canvas, pa, pb, c, 1, cv2.LINE_AA)
+            cv2.circle(canvas, pb, radius, c, -1, cv2.LINE_AA)
+        cv2.circle(canvas, pa, radius, c, -1 if trusted[i] else 1, cv2.LINE_AA)
+    if confidence is not None:
+        _confidence_key(canvas)
     return canvas
+
+
+def _trust_colors(conf: np.ndarray) -> np.ndarray:
+    """uint8 RGB [N, 3] of confidences [N] in [0, 1] on matplotlib's RdYlGn colour map."""
+    from matplotlib import colormaps
+
+    return (colormaps["RdYlGn"](conf)[:, :3] * 255).round().astype(np.uint8)
+
+
+def _confidence_key(canvas: np.ndarray) -> None:
+    """Draw a confidence colour bar (0 ... 1) in the lower left corner of ``canvas`` [H, W, 3], in place."""
+    h, w = canvas.shape[:2]
+    bw, bh = min(160, w // 3), 10
+    if h < 4 * bh or bw < 40:
+        return  # too small a picture for a key
+    x0, y0 = 8, h - bh - 22
+    bar = _trust_colors(np.linspace(0, 1, bw))  # [bw, 3]
+    canvas[y0 - 16:h - 4, x0 - 4:x0 + bw + 4] = 0
+    canvas[y0:y0 + bh, x0:x0 + bw] = bar[None]
+    for text, x in (("0", x0), ("confidence", x0 + bw // 2 - 34), ("1", x0 + bw - 8)):
+        cv2.putText(canvas, text, (x, y0 + bh + 12), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)

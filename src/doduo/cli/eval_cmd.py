@@ -9,7 +9,7 @@ import re
 from pathlib import Path
 from typing import Optional
 
-from ..track.protocol import FB_THRESHOLD
+from ..track.protocol import FB_THRESHOLD, VISIBILITY_RULES
 from .common import (DODUO_METHOD_HELP, add_model_options, load_model_from_args, method_options, model_name, positive_float,
                      positive_int)
 
@@ -32,6 +32,9 @@ def register(subparsers) -> None:
     t.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
                    help=f"forward-backward occlusion threshold in raster px (honest AJ); default {FB_THRESHOLD:g}")
     t.add_argument("--conf-threshold", type=float, default=None, help="also occlude when confidence is below this")
+    t.add_argument("--visibility", choices=VISIBILITY_RULES, default="fb",
+                   help="occlusion rule of aj_honest: the forward-backward check (fb, the paper's; default), the model's "
+                        "calibrated visibility call, or both (aj_honest_model is always reported)")
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
     t.add_argument("--max-videos", type=positive_int, default=None, help="evaluate only the first N videos")
     t.add_argument("--json", required=True,
@@ -96,7 +99,7 @@ def _tapvid(args: argparse.Namespace) -> int:
     model = load_model_from_args(args, device=device_for(args.device, world))
     fb = None if args.no_backward else args.fb_threshold
     config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=fb, conf_threshold=args.conf_threshold,
-                            backward=not args.no_backward)
+                            visibility=args.visibility, backward=not args.no_backward)
     partial = _partial_path(args.json, world.rank if world.distributed else None)
     predictions = _predictions_path(args.json, args.predictions)
     resolution = (args.raster, args.raster)

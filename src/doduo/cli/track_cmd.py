@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..track.protocol import FB_THRESHOLD
+from ..track.protocol import FB_THRESHOLD, VISIBILITY_RULES
 from .common import add_model_options, check_outputs, load_model_from_args, nonnegative_int, positive_float, positive_int
 
 
@@ -20,7 +20,10 @@ def register(subparsers) -> None:
     p.add_argument("--overlay", default=None, help="overlay video (.mp4/.avi/.gif); default OUT.mp4, 'none' to skip")
     p.add_argument("--fb-threshold", type=positive_float, default=FB_THRESHOLD,
                    help=f"forward-backward visibility threshold, px at a 256-px longer side (default {FB_THRESHOLD:g})")
-    p.add_argument("--no-backward", action="store_true", help="skip the backward pass (faster; no occlusion estimate)")
+    p.add_argument("--visibility", choices=VISIBILITY_RULES, default="model",
+                   help="occlusion rule: the model's calibrated visibility call (default), the forward-backward "
+                        "check against --fb-threshold (fb, the paper's), or both")
+    p.add_argument("--no-backward", action="store_true", help="skip the separate backward matches of the fb rule (faster)")
     p.add_argument("--max-side", type=nonnegative_int, default=None,
                    help="longer side of the working resolution (default 256, as TAP-Vid's protocol; 0 = the video's own "
                         "size, slow: cost grows faster than the pixel count); tracks are reported in video pixels")
@@ -51,7 +54,8 @@ def _run(args: argparse.Namespace) -> int:
     writer = OverlayWriter(overlay_path, info["fps"], len(points)) if overlay_path else None
     try:
         res = track_video(model, args.video, args.query_frame, points, fb_threshold=None if args.no_backward else args.fb_threshold,
-                          max_frames=args.max_frames, progress=not args.quiet, on_frame=writer, max_side=max_side)
+                          max_frames=args.max_frames, progress=not args.quiet, on_frame=writer, max_side=max_side,
+                          visibility=args.visibility)
     finally:
         if writer is not None:
             writer.close()

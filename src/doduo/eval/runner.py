@@ -2,7 +2,7 @@
 
 Besides the scores, the predictions themselves can be saved (``predictions_path``): one ``.npz``
 with, for every video ``NAME``, the arrays ``NAME/query_points``, ``NAME/tracks``,
-``NAME/occluded``, ``NAME/visible``, ``NAME/confidence``, ``NAME/fb_error`` (TAP-Vid layout, see
+``NAME/occluded``, ``NAME/visible``, ``NAME/confidence``, ``NAME/fb_error``, ``NAME/visible_call`` (TAP-Vid layout, see
 :func:`doduo.eval.tapvid_protocol.prediction_arrays`), plus ``names`` (video order) and ``resolution``
 (the raster ``(H, W)``). :func:`load_predictions` reads it back.
 """

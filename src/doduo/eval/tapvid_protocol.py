@@ -5,7 +5,8 @@ is matched directly against the query frame and the prediction is the match of t
 
 * **Oracle AJ** (what the authors' default scoring reported): predicted occlusion := ground truth.
 * **Honest AJ**: occlusion predicted by the model with a forward-backward check (and optionally a
-  confidence threshold), see :func:`doduo.track.protocol.predict_occlusion`.
+  confidence threshold), see :func:`doduo.track.protocol.predict_occlusion`; ``aj_honest_model``
+  and ``oa_honest_model`` score the model's own visibility call instead (:mod:`doduo.confidence`).
 
 δ_avg (``average_pts_within_thresh``) and AD do not depend on the occlusion prediction.
 """
@@ -35,6 +36,8 @@ class ProtocolConfig:
         query_mode: ``'first'`` or ``'strided'``.
         fb_threshold: forward-backward threshold in evaluation-raster pixels (None = no check).
         conf_threshold: confidence threshold (None = not used).
+        visibility: the occlusion rule of ``aj_honest`` (:data:`doduo.track.protocol.VISIBILITY_RULES`;
+            ``"fb"``, the paper's, by default).
         backward: run the backward matches (needed for ``fb_threshold``).
         gap_buckets: inclusive frame-gap ranges for the long-range breakdown.
     """
@@ -42,6 +45,7 @@ class ProtocolConfig:
     query_mode: str = "first"
     fb_threshold: Optional[float] = FB_THRESHOLD
     conf_threshold: Optional[float] = None
+    visibility: str = "fb"
     backward: bool = True
     gap_buckets: Sequence[Sequence[int]] = field(default_factory=lambda: DEFAULT_GAP_BUCKETS)
 
@@ -55,11 +59,13 @@ class VideoPrediction:
             unscored frames hold the query point too).
         confidence: ``[N, T]`` model confidence (1 where not computed).
         fb_error: ``[N, T]`` round-trip error in raster pixels (NaN where not computed).
+        visible_call: ``[N, T]`` bool, the model's visibility call (True where not computed).
     """
 
     tracks: np.ndarray
     confidence: np.ndarray
     fb_error: np.ndarray
+    visible_call: np.ndarray
 
 
 def frames_to_score(query_frame: int, num_frames: int, query_mode: str) -> list[int]:
@@ -79,6 +85,7 @@ def predict_video(model: CorrespondenceModel, video: TapVidVideo, config: Protoc
     tracks = np.repeat(q_xy[:, None], t_total, axis=1).astype(np.float64)  # [N, T, 2]
     conf = np.ones((n, t_total))
     fb = np.full((n, t_total), np.nan)
+    call = np.ones((n, t_total), bool)
     pairs = sum(len(frames_to_score(t, t_total, config.query_mode)) for t in np.unique(qt))
     bar = tqdm(total=pairs, desc=f"{video.name}", unit="pair", leave=False, disable=not progress)
     for t in np.unique(qt):
@@ -90,14 +97,17 @@ def predict_video(model: CorrespondenceModel, video: TapVidVideo, config: Protoc
             tracks[idx, s] = pixel_to_raster(m.points)
             conf[idx, s] = m.confidence
             fb[idx, s] = m.fb_error
+            call[idx, s] = m.visible
             bar.update(1)
     bar.close()
-    return VideoPrediction(tracks=tracks, confidence=conf, fb_error=fb)
+    return VideoPrediction(tracks=tracks, confidence=conf, fb_error=fb, visible_call=call)
 
 
-def honest_occlusion(video: TapVidVideo, pred: VideoPrediction, fb_threshold: Optional[float], conf_threshold: Optional[float]) -> np.ndarray:
-    """``[N, T]`` predicted occlusion; the query frame itself is always visible."""
-    occ = predict_occlusion(raster_to_pixel(pred.tracks), pred.fb_error, pred.confidence, video.video.shape[1:3], fb_threshold, conf_threshold)
+def honest_occlusion(video: TapVidVideo, pred: VideoPrediction, fb_threshold: Optional[float], conf_threshold: Optional[float],
+                     rule: str = "fb") -> np.ndarray:
+    """``[N, T]`` predicted occlusion by ``rule``; the query frame itself is always visible."""
+    occ = predict_occlusion(raster_to_pixel(pred.tracks), pred.fb_error, pred.confidence, video.video.shape[1:3], fb_threshold,
+                            conf_threshold, visible_call=pred.visible_call, rule=rule)
     qt = np.round(video.query_points[:, 0]).astype(int)
     occ[np.arange(len(qt)), qt] = False
     return occ
@@ -118,14 +128,17 @@ def score_video(video: TapVidVideo, pred: VideoPrediction, config: ProtocolConfi
     args = (video.query_points[None], video.occluded[None], video.target_points[None])
     mode = config.query_mode
     oracle = compute_tapvid_metrics(*args, video.occluded[None], pred.tracks[None], mode)
-    pred_occ = honest_occlusion(video, pred, config.fb_threshold, config.conf_threshold)
+    pred_occ = honest_occlusion(video, pred, config.fb_threshold, config.conf_threshold, config.visibility)
     honest = compute_tapvid_metrics(*args, pred_occ[None], pred.tracks[None], mode)
+    by_model = compute_tapvid_metrics(*args, honest_occlusion(video, pred, None, None, "model")[None], pred.tracks[None], mode)
     out = {
         "aj_oracle": float(oracle["average_jaccard"][0]),
         "aj_honest": float(honest["average_jaccard"][0]),
         "delta_avg": float(oracle["average_pts_within_thresh"][0]),
         "oa_honest": float(honest["occlusion_accuracy"][0]),
         "ad": float(average_distance(*args, pred.tracks[None], mode)[0]),
+        "aj_honest_model": float(by_model["average_jaccard"][0]),
+        "oa_honest_model": float(by_model["occlusion_accuracy"][0]),
     }
     for k in THRESHOLDS:
         out[f"pts_within_{k}"] = float(oracle[f"pts_within_{k}"][0])
@@ -133,7 +146,7 @@ def score_video(video: TapVidVideo, pred: VideoPrediction, config: ProtocolConfi
         out[f"jaccard_{k}_honest"] = float(honest[f"jaccard_{k}"][0])
     if config.backward:
         for thr in FB_SWEEP:
-            occ = honest_occlusion(video, pred, thr, config.conf_threshold)
+            occ = honest_occlusion(video, pred, thr, config.conf_threshold, "fb")
             out[f"aj_honest_fb{thr:g}"] = float(compute_tapvid_metrics(*args, occ[None], pred.tracks[None], mode)["average_jaccard"][0])
     qt = np.round(video.query_points[:, 0]).astype(int)
     gap = np.abs(np.arange(video.occluded.shape[1])[None] - qt[:, None])  # [N, T]
@@ -160,10 +173,10 @@ def prediction_arrays(video: TapVidVideo, pred: VideoPrediction, config: Protoco
     thresholds; ``confidence`` and ``fb_error`` ``[N, T]`` (raw, to re-threshold). Frames the query
     mode does not score (before the query frame in 'first' mode) hold the query point.
     """
-    occ = honest_occlusion(video, pred, config.fb_threshold, config.conf_threshold)
+    occ = honest_occlusion(video, pred, config.fb_threshold, config.conf_threshold, config.visibility)
     return {"query_points": video.query_points.astype(np.float64), "tracks": pred.tracks.astype(np.float64),  # exact re-scoring
             "occluded": occ, "visible": ~occ, "confidence": pred.confidence.astype(np.float32),
-            "fb_error": pred.fb_error.astype(np.float32)}
+            "fb_error": pred.fb_error.astype(np.float32), "visible_call": pred.visible_call}
 
 
 def evaluate_video(model: CorrespondenceModel, video: TapVidVideo, config: ProtocolConfig, progress: bool = False,

@@ -19,7 +19,6 @@ from typing import Optional, Sequence
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from ..interface import CorrespondenceModel
 from ..conventions import sample
@@ -35,7 +34,8 @@ class PolicyConfig:
 
     Attributes:
         selection: the point-selection rule.
-        confidence: "auto" (the model's confidence, else forward-backward), "model", "cycle" or "none".
+        confidence: "auto" or "model" (the model's calibrated per-pixel confidence, :mod:`doduo.confidence`),
+            "cycle" (a Gaussian of the forward-backward error, scale ``cycle_tol``) or "none".
         cycle_tol: pixel scale of the forward-backward confidence.
         stop_px: stop when the selected displacement is below this many pixels.
         depth_window: search radius (pixels) for a valid depth around a chosen pixel.
@@ -104,17 +104,14 @@ class CorrespondencePolicy:
     def correspondence(self, current_rgb, goal_rgb) -> tuple[np.ndarray, Optional[np.ndarray]]:
         """Flow ``[H, W, 2]`` (x, y) current -> goal and confidence ``[H, W]`` in [0, 1] (or None)."""
         source = self.config.confidence
-        res = self.model.predict(current_rgb, goal_rgb)
+        res = self.model.predict(current_rgb, goal_rgb, with_confidence=source in ("auto", "model"))
         flow = res.flow[:1].float()  # [1, 2, H, W]
         h, w = flow.shape[-2:]
         conf = None
-        if source in ("auto", "model") and res.confidence is not None:
-            c = res.confidence[:1, None].float()  # [1, 1, h', w']
-            conf = F.interpolate(c, size=(h, w), mode="bilinear", align_corners=False)[0, 0].clamp(0, 1).cpu().numpy()
-        elif source == "model":
-            raise ValueError(f"model {self.model.name!r} gives no confidence; use confidence='cycle' or 'auto'")
-        elif source in ("auto", "cycle"):
-            back = self.model.predict(goal_rgb, current_rgb).flow[:1].float()  # [1, 2, H, W]
+        if source in ("auto", "model"):
+            conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()  # [H, W]
+        elif source == "cycle":
+            back = self.model.flow(goal_rgb, current_rgb)[:1].float()  # [1, 2, H, W]
             ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32), torch.arange(w, dtype=torch.float32), indexing="ij")
             target = torch.stack([xs, ys], -1).reshape(1, -1, 2).to(flow.device) + flow.flatten(2).transpose(1, 2)  # [1, HW, 2]
             b = sample(back, target)  # [1, HW, 2] backward flow at the targets

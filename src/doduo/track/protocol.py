@@ -1,10 +1,13 @@
 """Direct query-frame-to-frame matching, the paper's tracking protocol (shared by TAP-Vid and tracking).
 
 Every frame is matched directly against the query frame (no chaining), the prediction being the
-match of the query point (the models' sparse path). Occlusion is predicted honestly with a
-forward-backward check: the predicted point is matched back into the query frame and the point is
-called occluded when the round trip misses the query by more than a threshold, or when it leaves
-the frame, or (optionally) when the matching confidence is below a threshold.
+match of the query point (the models' sparse path). Occlusion is predicted honestly, by one of the
+:data:`VISIBILITY_RULES`: ``"fb"``, the paper's forward-backward check (the predicted point is
+matched back into the query frame and called occluded when the round trip misses the query by
+more than a threshold); ``"model"``, the model's own visibility call (:mod:`doduo.confidence`,
+calibrated, with the round trip among its cues); ``"both"``, occluded when either says so. A point
+that leaves the frame is occluded under every rule, and (optionally) one whose confidence is below
+a threshold.
 """
 from __future__ import annotations
 
@@ -19,6 +22,7 @@ from ..interface import CorrespondenceModel
 # forward-backward check: a point is occluded when its round trip misses by more than this many pixels
 # of a 256-px raster (TAP-Vid's evaluation raster; `doduo track` scales it with the video's longer side)
 FB_THRESHOLD = 4.0
+VISIBILITY_RULES = ("model", "fb", "both")
 
 
 @dataclass
@@ -29,11 +33,13 @@ class FrameMatches:
         points: ``[N, 2]`` float (x, y) predicted positions.
         confidence: ``[N]`` model confidence in [0, 1] (1 for models without one).
         fb_error: ``[N]`` round-trip error in pixels (NaN when the backward pass is off).
+        visible: ``[N]`` bool, the model's visibility call.
     """
 
     points: np.ndarray
     confidence: np.ndarray
     fb_error: np.ndarray
+    visible: np.ndarray
 
 
 def match_with_backward(
@@ -57,13 +63,24 @@ def match_with_backward(
     if backward and points.shape[0]:
         for res, back in model.match_frames_with_backward(query_image, frames, points):
             err = np.linalg.norm(back.points.detach().cpu().numpy() - points, axis=-1)
-            yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
-                               confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=err)
+            yield _frame_matches(res, err)
         return
     for res in model.match_frames(query_image, frames, points):
-        yield FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
-                           confidence=res.confidence.detach().cpu().numpy().astype(np.float64),
-                           fb_error=np.full(points.shape[0], np.nan))
+        yield _frame_matches(res, np.full(points.shape[0], np.nan))
+
+
+def _frame_matches(res, fb_error: np.ndarray) -> FrameMatches:
+    """A :class:`~doduo.interface.MatchResult` as numpy :class:`FrameMatches`."""
+    return FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
+                        confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=fb_error,
+                        visible=res.visible.detach().cpu().numpy().astype(bool))
+
+
+def check_rule(rule: str) -> str:
+    """``rule`` unchanged when it is one of :data:`VISIBILITY_RULES`, else a ValueError."""
+    if rule not in VISIBILITY_RULES:
+        raise ValueError(f"unknown visibility rule {rule!r}; use one of {', '.join(VISIBILITY_RULES)}")
+    return rule
 
 
 def predict_occlusion(
@@ -73,8 +90,10 @@ def predict_occlusion(
     size: Sequence[int],
     fb_threshold: Optional[float],
     conf_threshold: Optional[float] = None,
+    visible_call: Optional[np.ndarray] = None,
+    rule: str = "fb",
 ) -> np.ndarray:
-    """Honest occlusion flags from the forward-backward error and/or the confidence.
+    """Honest occlusion flags by one of the :data:`VISIBILITY_RULES` (and optionally the confidence).
 
     Args:
         points: ``[..., 2]`` predicted (x, y) in doduo pixels of a frame of ``size = (H, W)``.
@@ -82,13 +101,20 @@ def predict_occlusion(
         confidence: ``[...]`` confidence in [0, 1].
         fb_threshold: occluded when ``fb_error > fb_threshold``; None disables the test.
         conf_threshold: occluded when ``confidence < conf_threshold``; None disables the test.
+        visible_call: ``[...]`` bool, the model's visibility call (needed by the rules "model" and "both").
+        rule: ``"fb"`` (the round trip), ``"model"`` (the model's call) or ``"both"`` (either).
 
     Returns:
         ``[...]`` bool, True = predicted occluded. Points outside the frame are always occluded.
     """
+    check_rule(rule)
     occ = outside_image(points, size)
-    if fb_threshold is not None:
+    if rule in ("fb", "both") and fb_threshold is not None:
         occ |= np.nan_to_num(fb_error, nan=0.0) > fb_threshold
+    if rule in ("model", "both"):
+        if visible_call is None:
+            raise ValueError(f"the visibility rule {rule!r} needs the model's visibility call")
+        occ |= ~np.asarray(visible_call, bool)
     if conf_threshold is not None:
         occ |= confidence < conf_threshold
     return occ

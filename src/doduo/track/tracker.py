@@ -19,7 +19,7 @@ import torch
 from tqdm.auto import tqdm
 
 from ..interface import CorrespondenceModel, GrowingSide
-from .protocol import FB_THRESHOLD, match_with_backward, predict_occlusion
+from .protocol import FB_THRESHOLD, check_rule, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
 DEFAULT_MAX_SIDE = 256  # `doduo track`'s working resolution: longer side, as TAP-Vid's 256x256 protocol
@@ -73,6 +73,7 @@ def track_video(
     progress: bool = True,
     on_frame: Optional[Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]] = None,
     max_side: Optional[int] = None,
+    visibility: str = "model",
 ) -> TrackResult:
     """Track ``points`` of frame ``query_frame`` through the whole video.
 
@@ -90,15 +91,19 @@ def track_video(
             frame in order (e.g. an overlay writer).
         max_side: bound the longer side of the working resolution (see :func:`working_side`;
             None = the model's own policy). Tracks are reported in video pixels either way.
+        visibility: the occlusion rule (:data:`doduo.track.protocol.VISIBILITY_RULES`): ``"model"``
+            (the model's calibrated visibility call), ``"fb"`` (the round trip against
+            ``fb_threshold``, the paper's) or ``"both"``.
 
     Returns:
         A :class:`TrackResult`.
     """
+    check_rule(visibility)
     with working_side(model, max_side):
-        return _track_video(model, video, query_frame, points, fb_threshold, max_frames, progress, on_frame)
+        return _track_video(model, video, query_frame, points, fb_threshold, max_frames, progress, on_frame, visibility)
 
 
-def _track_video(model, video, query_frame, points, fb_threshold, max_frames, progress, on_frame) -> TrackResult:
+def _track_video(model, video, query_frame, points, fb_threshold, max_frames, progress, on_frame, rule) -> TrackResult:
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if max_frames is not None and query_frame >= max_frames:
         raise ValueError(f"query frame {query_frame} is beyond max_frames={max_frames}")
@@ -113,34 +118,35 @@ def _track_video(model, video, query_frame, points, fb_threshold, max_frames, pr
     order = {"next": 0}
     pending: list = []
 
-    def deliver(i: int, frame: np.ndarray, p: np.ndarray, c: np.ndarray, e: np.ndarray) -> None:
-        results[i] = (p, c, e)
-        waiting[i] = (frame, p, c, e)
+    def deliver(i: int, frame: np.ndarray, p: np.ndarray, c: np.ndarray, e: np.ndarray, v: np.ndarray) -> None:
+        results[i] = (p, c, e, v)
+        waiting[i] = (frame, p, c, e, v)
         while order["next"] in waiting:
             k = order["next"]
-            f, pk, ck, ek = waiting.pop(k)
+            f, pk, ck, ek, vk = waiting.pop(k)
             if on_frame is not None:
-                on_frame(k, f, pk, ~predict_occlusion(pk, ek, ck, (h, w), thr))
+                on_frame(k, f, pk, ~predict_occlusion(pk, ek, ck, (h, w), thr, visible_call=vk, rule=rule))
             bar.update(1)
             order["next"] += 1
 
     def others() -> Iterator[np.ndarray]:
         for i, frame in enumerate(iter_frames(video, max_frames)):
             if i == query_frame:
-                deliver(i, frame, points, np.ones(len(points)), np.zeros(len(points)))
+                deliver(i, frame, points, np.ones(len(points)), np.zeros(len(points)), np.ones(len(points), bool))
                 continue
             pending.append((i, frame))
             yield frame
 
     for m in match_with_backward(model, query, others(), points.astype(np.float32), backward=thr is not None):
         i, frame = pending.pop(0)
-        deliver(i, frame, m.points, m.confidence, m.fb_error)
+        deliver(i, frame, m.points, m.confidence, m.fb_error, m.visible)
     bar.close()
     idx = sorted(results)
     tr = np.stack([results[i][0] for i in idx], 1)  # [N, T, 2]
     cf = np.stack([results[i][1] for i in idx], 1)  # [N, T]
     fe = np.stack([results[i][2] for i in idx], 1)  # [N, T]
-    visible = ~predict_occlusion(tr, fe, cf, (h, w), thr)
+    vc = np.stack([results[i][3] for i in idx], 1)  # [N, T]
+    visible = ~predict_occlusion(tr, fe, cf, (h, w), thr, visible_call=vc, rule=rule)
     return TrackResult(tracks=tr, visible=visible, confidence=cf, fb_error=fe, query_frame=query_frame, fps=info["fps"])
 
 
@@ -198,6 +204,7 @@ def track_points(
     fb_threshold: Optional[float] = FB_THRESHOLD,
     max_side: Optional[int] = None,
     progress: bool = False,
+    visibility: str = "model",
 ) -> PointTracks:
     """Track points of an in-memory video, each from its own query frame (several in one call).
 
@@ -213,6 +220,7 @@ def track_points(
             side; None = no backward pass (points are visible unless outside the frame).
         max_side: bound the working resolution's longer side (see :func:`working_side`).
         progress: show a tqdm bar over frame pairs.
+        visibility: the occlusion rule, as :func:`track_video`'s.
 
     Returns:
         :class:`PointTracks` with ``tracks [T, N, 2]`` and ``visible [T, N]`` (numpy arrays).
@@ -245,6 +253,8 @@ def track_points(
     tracks = np.repeat(q[None, :, 1:], t_total, axis=0)  # [T, N, 2]
     conf = np.ones((t_total, n))
     fb = np.full((t_total, n), np.nan)
+    call = np.ones((t_total, n), bool)
+    check_rule(visibility)
     pairs = len(np.unique(qt)) * (t_total - 1) if n else 0
     bar = tqdm(total=pairs, desc="track", unit="pair", disable=not progress)
     with working_side(model, max_side):
@@ -255,10 +265,10 @@ def track_points(
             pts = q[idx, 1:].astype(np.float32)
             matches = match_with_backward(model, frames[t], (frames[s] for s in others), pts, backward=thr is not None)
             for s, m in zip(others, matches):
-                tracks[s, idx], conf[s, idx], fb[s, idx] = m.points, m.confidence, m.fb_error
+                tracks[s, idx], conf[s, idx], fb[s, idx], call[s, idx] = m.points, m.confidence, m.fb_error, m.visible
                 bar.update(1)
     bar.close()
-    visible = ~predict_occlusion(tracks, fb, conf, (h, w), thr)
+    visible = ~predict_occlusion(tracks, fb, conf, (h, w), thr, visible_call=call, rule=visibility)
     visible[qt, np.arange(n)] = True
     return PointTracks(tracks=tracks, visible=visible, confidence=conf, fb_error=fb, queries=q)
 

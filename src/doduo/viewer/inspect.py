@@ -55,7 +55,7 @@ class PairInspection:
         src, dst: [H, W, 3] uint8 RGB images as the model saw them (before resizing).
         flow, flow_bwd: [2, H, W] float32 dense flows src->dst and dst->src (x, y pixels).
         grid_fwd, grid_bwd: [2, h, w] float32 flows on the query grid (input pixels).
-        confidence: [h, w] float32 max matching probability per source cell (1 without one).
+        confidence: [H, W] float32 the model's confidence per input pixel (:mod:`doduo.confidence`).
         stride: input pixels per grid cell along (x, y).
         padding: ``grid_sample`` padding used to sample the grid ("border" or "zeros").
         candidates: forward candidate sets, or None (no semantic prior / no sparse matching).
@@ -108,17 +108,15 @@ def candidate_set(m: Optional[Matching]) -> Optional[CandidateSet]:
 
 
 def _grid(res: FlowResult, from_coarse: bool) -> tuple[np.ndarray, np.ndarray, tuple[float, float], str]:
-    """(grid flow [2, h, w], confidence [h, w], stride, padding) of one result, as its ``match`` samples them.
+    """(grid flow [2, h, w], confidence [H, W], stride, padding) of one result, as its ``match`` samples them.
 
     The coarse flow when the model matches from it (``matches_from_coarse_flow``) and the result has
     one, else the dense flow at stride 1; border clamping either way, as ``match``.
     """
     coarse = from_coarse and res.coarse_flow is not None
     grid = (res.coarse_flow if coarse else res.flow)[0].float().cpu().numpy()  # [2, h, w]
-    conf = np.ones(grid.shape[1:], np.float32)
-    if res.confidence is not None and tuple(res.confidence.shape[-2:]) == grid.shape[1:]:
-        conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()
     stride = (float(res.stride[0]), float(res.stride[1])) if coarse else (1.0, 1.0)
+    conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()  # [H, W], per input pixel whatever the grid
     return grid, conf, stride, "border"
 
 

@@ -5,7 +5,7 @@ A source point p (x, y, input pixels) maps to grid coordinates ``q = (p + 0.5) /
 :meth:`doduo.model.DoduoModel.match`:
 
 * target = p + bilinear sample of the grid flow at q (``padding`` of the inspection),
-* confidence = nearest sample of the confidence grid at q (clamped to the grid),
+* confidence = the confidence of the pixel nearest p (clamped to the image), as ``match`` gives it,
 * the candidate set and heatmap shown are those of the nearest grid cell (clamped to the grid),
 * forward-backward error = ``|f(p) + b(p + f(p))|``: the distance by which matching the target
   point back to the source misses p, in source pixels.
@@ -52,7 +52,7 @@ class PointQuery:
         self.insp = insp
         self._fwd = torch.from_numpy(np.ascontiguousarray(insp.grid_fwd))[None]  # [1, 2, h, w]
         self._bwd = torch.from_numpy(np.ascontiguousarray(insp.grid_bwd))[None]  # [1, 2, h, w]
-        self._conf = torch.from_numpy(np.ascontiguousarray(insp.confidence))[None, None]  # [1, 1, h, w]
+        self._conf = torch.from_numpy(np.ascontiguousarray(insp.confidence))[None, None]  # [1, 1, H, W]
         self._stride = torch.tensor(insp.stride, dtype=torch.float32)  # [2] (sx, sy)
 
     def check(self, points: np.ndarray) -> np.ndarray:
@@ -81,7 +81,7 @@ class PointQuery:
         pad = self.insp.padding
         q = self._grid_coords(p)[None]  # [1, N, 2]
         f = sample(self._fwd, q, mode="bilinear", padding=pad)[0]  # [N, 2]
-        conf = sample(self._conf, q, mode="nearest", padding="border")[0, :, 0].clamp(0, 1)  # [N]
+        conf = sample(self._conf, p[None], mode="nearest", padding="border")[0, :, 0].clamp(0, 1)  # [N]
         target = p + f  # [N, 2]
         b = sample(self._bwd, self._grid_coords(target)[None], mode="bilinear", padding=pad)[0]  # [N, 2]
         fb = (f + b).norm(dim=1)  # [N]

@@ -69,7 +69,7 @@
         candidates = { cells: Array.from(c.cells.subarray(o0, o1)), prob: Array.from(c.q.subarray(o0, o1), (v) => v * s) };
       }
       return {
-        source: [x, y], target: [tx, ty], confidence: clamp(nearest(this.conf, h, w, qx, qy), 0, 1),
+        source: [x, y], target: [tx, ty], confidence: clamp(nearest(this.conf, H, W, x, y), 0, 1),
         fb_error: Math.hypot(fx + bx, fy + by), cell: [cx, cy], candidates,
       };
     }

@@ -1,0 +1,193 @@
+"""The confidence of a returned flow: per pixel (or query point), the probability that it is right.
+
+``confidence`` is a calibrated probability that the source point is visible in the target *and*
+the returned flow lands within :data:`TOLERANCE_PX` input pixels of the truth; ``visible`` is the
+model's call on whether the point is visible in the target at all (not occluded, not out of view).
+Both come from cues the pass already has, measured at the source point ``p`` with
+``q = p + flow(p)`` its target (input pixels, pixel centres at integers, :mod:`doduo.conventions`):
+
+* ``fb``: log(1 + |flow(p) + backward_flow(q)|), the forward-backward round-trip error;
+* ``outside``: 1 when ``q`` leaves the target image;
+* ``photo``: |n_src(p) - n_dst(q)| of locally normalised grey levels (robust to gain and bias);
+* ``texture``: log of the local grey-level spread at ``p`` (flat regions are ambiguous);
+* ``magnitude``: log(1 + |flow(p)|);
+* ``peak``: the network's largest candidate probability at ``p`` (Doduo models only);
+* ``step``: log(1 + |flow(p) - network_flow(p)|), how far a refinement moved the network's flow
+  (refined models only).
+
+A :class:`Calibration` maps them to the two probabilities by logistic regression. Its weights are
+fitted per model on the selection set (held-out photos, exact flow; :mod:`doduo.train.validate`)
+by ``benchmarks/confidence/calibrate.py`` and ship in ``doduo/weights/calibration/``; models
+without their own use :data:`GENERIC` (fitted on OpenCV DIS with the generic cues only).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+from typing import NamedTuple, Optional, Sequence
+
+import torch
+import torch.nn.functional as F
+
+from .conventions import coords_grid, full_to_low_coords, outside_image, sample
+
+TOLERANCE_PX = 2.0  # a flow counts as right within this many input pixels of the truth
+GENERIC_CUES = ("fb", "outside", "photo", "texture", "magnitude")
+CUES = GENERIC_CUES + ("peak", "step")
+_WINDOW = 7  # px, side of the local window of the grey-level normalisation
+_SPREAD_FLOOR = 0.02  # grey-level spread below which a region counts as flat
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Logistic maps from cues to ``confidence`` and ``visible`` probabilities.
+
+    Attributes:
+        cues: names of the cues used, in the order of the weights (a subset of :data:`CUES`).
+        weights, bias: logistic regression of P(visible and error <= ``tolerance_px``).
+        visible_weights, visible_bias: logistic regression of P(visible).
+        tolerance_px: the error bound the confidence refers to (input pixels).
+        fitted_on: what the weights were fitted on, in words.
+    """
+
+    cues: tuple[str, ...]
+    weights: tuple[float, ...]
+    bias: float
+    visible_weights: tuple[float, ...]
+    visible_bias: float
+    tolerance_px: float = TOLERANCE_PX
+    fitted_on: str = ""
+
+    def __post_init__(self):
+        unknown = [c for c in self.cues if c not in CUES]
+        if unknown or len(self.weights) != len(self.cues) or len(self.visible_weights) != len(self.cues):
+            raise ValueError(f"calibration: cues {self.cues} must be among {CUES} with one weight each "
+                             f"(got {len(self.weights)} and {len(self.visible_weights)} weights)")
+
+    def _logit(self, cues: dict[str, torch.Tensor], weights: Sequence[float], bias: float) -> torch.Tensor:
+        missing = [c for c in self.cues if c not in cues]
+        if missing:
+            raise ValueError(f"this calibration needs the cues {missing}, which the model does not give; "
+                             "use a calibration fitted for this model (benchmarks/confidence/calibrate.py)")
+        z = torch.full_like(cues["fb"], float(bias))
+        for c, wt in zip(self.cues, weights):
+            z = z + float(wt) * cues[c]
+        return z
+
+    def confidence(self, cues: dict[str, torch.Tensor]) -> torch.Tensor:
+        """P(visible and error <= ``tolerance_px``), same shape as each cue."""
+        return torch.sigmoid(self._logit(cues, self.weights, self.bias))
+
+    def visible(self, cues: dict[str, torch.Tensor]) -> torch.Tensor:
+        """P(the source point is visible in the target), same shape as each cue."""
+        return torch.sigmoid(self._logit(cues, self.visible_weights, self.visible_bias))
+
+    def save(self, path: "str | Path") -> None:
+        """Write as JSON."""
+        Path(path).write_text(json.dumps(asdict(self), indent=1) + "\n")
+
+    @classmethod
+    def from_json(cls, text: str) -> "Calibration":
+        """Read the JSON that :meth:`save` writes."""
+        d = json.loads(text)
+        for k in ("cues", "weights", "visible_weights"):
+            d[k] = tuple(d[k])
+        return cls(**d)
+
+
+def shipped_calibration(name: str) -> Optional[Calibration]:
+    """The calibration shipped for model ``name`` (e.g. ``"doduo+dis"``, ``"dis"``), or None."""
+    f = resources.files("doduo.weights").joinpath("calibration", f"{name}.json")
+    return Calibration.from_json(f.read_text()) if f.is_file() else None
+
+
+def generic_calibration() -> Calibration:
+    """The calibration of models without their own: the generic cues, fitted on OpenCV DIS."""
+    cal = shipped_calibration("generic")
+    if cal is None:
+        raise FileNotFoundError("doduo/weights/calibration/generic.json is missing: reinstall doduo")
+    return cal
+
+
+class Grey(NamedTuple):
+    """An image's locally normalised grey levels and their local spread, each ``[B, 1, H, W]``."""
+
+    levels: torch.Tensor
+    spread: torch.Tensor
+
+
+def normalised_grey(images: torch.Tensor) -> Grey:
+    """:class:`Grey` of ``images`` [B, 3, H, W] in [0, 1] (mean and spread over a ``_WINDOW`` square)."""
+    g = images.float().mean(1, keepdim=True)  # [B, 1, H, W]
+    pad = _WINDOW // 2
+    mean = F.avg_pool2d(g, _WINDOW, 1, pad, count_include_pad=False)
+    var = F.avg_pool2d(g * g, _WINDOW, 1, pad, count_include_pad=False) - mean * mean
+    spread = var.clamp_min(0).sqrt()
+    return Grey(((g - mean) / (spread + _SPREAD_FLOOR)).clamp(-3, 3), spread)
+
+
+def _cues(fb: torch.Tensor, outside: torch.Tensor, photo: torch.Tensor, spread: torch.Tensor, flow_norm: torch.Tensor,
+          peak: Optional[torch.Tensor], step: Optional[torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The cues from their raw measures (round-trip and flow lengths, grey-level difference and spread)."""
+    cues = {"fb": torch.log1p(fb), "outside": outside.float(), "photo": photo,
+            "texture": torch.log(spread + _SPREAD_FLOOR), "magnitude": torch.log1p(flow_norm)}
+    if peak is not None:
+        cues["peak"] = peak.float()
+    if step is not None:
+        cues["step"] = torch.log1p(step)
+    return cues
+
+
+def point_cues(src: Grey, dst: Grey, points: torch.Tensor, flow: torch.Tensor, round_trip: torch.Tensor,
+               peak: Optional[torch.Tensor] = None, network_flow: Optional[torch.Tensor] = None) -> dict[str, torch.Tensor]:
+    """The cues at source points.
+
+    Args:
+        src, dst: :func:`normalised_grey` of the images, at the size the flow is given in (input pixels).
+        points: ``[B, N, 2]`` (x, y) source points.
+        flow: ``[B, N, 2]`` the returned flow at the points.
+        round_trip: ``[B, N, 2]`` flow(p) + backward_flow(p + flow(p)).
+        peak: ``[B, N]`` the network's largest candidate probability at the points, or None.
+        network_flow: ``[B, N, 2]`` the network's own flow at the points (before a refinement), or None.
+
+    Returns:
+        name -> ``[B, N]`` float32, the cues of :data:`CUES` that the inputs allow.
+    """
+    h, w = src.levels.shape[-2:]
+    target = points + flow  # [B, N, 2]
+    at_p = sample(torch.cat([src.levels, src.spread], 1), points, padding="border")  # [B, N, 2]
+    photo = (at_p[..., 0] - sample(dst.levels, target, padding="border")[..., 0]).abs()
+    step = None if network_flow is None else (flow - network_flow).norm(dim=-1)
+    return _cues(round_trip.norm(dim=-1), outside_image(target, (h, w)), photo, at_p[..., 1], flow.norm(dim=-1), peak, step)
+
+
+def dense_cues(src: Grey, dst: Grey, flow: torch.Tensor, backward: torch.Tensor,
+               peak_cells: Optional[torch.Tensor] = None, network_cells: Optional[torch.Tensor] = None,
+               stride: Sequence[float] = (1.0, 1.0)) -> dict[str, torch.Tensor]:
+    """:func:`point_cues` at every pixel centre, each ``[B, H, W]`` (the same values, computed densely).
+
+    Args:
+        src, dst: :func:`normalised_grey` of the source and target images.
+        flow, backward: ``[B, 2, H, W]`` forward (src -> dst) and backward (dst -> src) flow, input pixels.
+        peak_cells: ``[B, h, w]`` the network's largest candidate probability per grid cell, or None.
+        network_cells: ``[B, 2, h, w]`` the network's flow per grid cell (input pixels), or None.
+        stride: input pixels per grid cell along (x, y).
+    """
+    b, _, h, w = flow.shape
+    p = coords_grid(b, h, w, flow.device).permute(0, 2, 3, 1).reshape(b, h * w, 2)  # [B, HW, 2] pixel centres
+    f = flow.permute(0, 2, 3, 1).reshape(b, h * w, 2)  # [B, HW, 2]
+    target = p + f
+    there = sample(torch.cat([backward.float(), dst.levels], 1), target, padding="border")  # [B, HW, 3]
+    round_trip = (f + there[..., :2]).norm(dim=-1)  # [B, HW]
+    photo = (src.levels.reshape(b, h * w) - there[..., 2]).abs()
+    peak = step = None
+    if peak_cells is not None or network_cells is not None:
+        grid_p = full_to_low_coords(p, p.new_tensor([float(stride[0]), float(stride[1])]))  # [B, HW, 2] grid coordinates
+        if peak_cells is not None:
+            peak = sample(peak_cells[:, None].float(), grid_p, mode="nearest", padding="border")[..., 0]
+        if network_cells is not None:
+            step = (f - sample(network_cells.float(), grid_p, padding="border")).norm(dim=-1)
+    cues = _cues(round_trip, outside_image(target, (h, w)), photo, src.spread.reshape(b, h * w), f.norm(dim=-1), peak, step)
+    return {k: v.view(b, h, w) for k, v in cues.items()}
