@@ -37,3 +37,36 @@ def test_bench_speed_runs_and_reports_ratios(tmp_path):
 def test_segment_coverage_runs(tmp_path):
     run("benchmarks/segment_coverage/segment_coverage.py", "--pairs", "1", "--other-pairs", "0", "--out", str(tmp_path / "r"))
     assert json.loads((tmp_path / "r.json").read_text())["vtest"]
+
+
+def test_confidence_calibrate_and_evaluate_run(tmp_path):
+    """Fit the generic calibration on the 192x256 selection set (not the shipped files) and score DIS on Motorcycle."""
+    from doduo.confidence import GENERIC_CUES, Calibration, shipped_calibration
+
+    run("benchmarks/confidence/calibrate.py", "--models", "generic", "--sizes", "--out", str(tmp_path), "--threads", "1")
+    cal = Calibration.from_json((tmp_path / "generic.json").read_text())
+    assert cal.cues == GENERIC_CUES and "selection" in cal.fitted_on and cal != shipped_calibration("generic")
+    assert cal.weights[0] < 0  # a longer round trip, less confidence
+    run("benchmarks/confidence/evaluate.py", "--models", "dis", "--sets", "motorcycle", "--out", str(tmp_path / "ev"),
+        "--threads", "1")
+    r = json.loads((tmp_path / "ev.json").read_text())["sets"]["motorcycle"]["dis"]
+    assert r["points"] > 300_000 and 0.5 < r["auroc"] <= 1 and "| motorcycle | dis |" in (tmp_path / "ev.md").read_text()
+
+
+def test_confidence_scores_are_what_they_say():
+    sys.path.insert(0, str(ROOT / "benchmarks" / "confidence"))
+    try:
+        from evaluate import scores
+    finally:
+        sys.path.pop(0)
+    import numpy as np
+
+    err = np.array([0.5, 1.0, 3.0, 9.0, 20.0, 0.2])
+    vis = np.array([True, True, True, True, True, False])
+    conf = np.array([0.95, 0.92, 0.5, 0.1, 0.05, 0.3])
+    r = scores({"err": err, "visible": vis, "conf": conf, "call": vis.copy(), "fb_call": np.ones(6, bool), "peak": None})
+    assert r["auroc"] == 1.0 and r["share_09"] == pytest.approx(2 / 6) and r["right_09"] == 1.0  # ranked perfectly
+    assert r["right"] == pytest.approx(2 / 6) and r["occluded"] == pytest.approx(1 / 6)
+    assert r["visible_accuracy"] == 1.0 and r["occluded_recall"] == 1.0
+    assert r["balanced_accuracy_call"] == 1.0 and r["balanced_accuracy_fb_call"] == 0.5  # all called visible: half
+    assert r["brier"] == pytest.approx(np.mean((conf - np.array([1, 1, 0, 0, 0, 0])) ** 2))

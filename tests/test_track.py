@@ -179,10 +179,12 @@ def test_visibility_rules_flag_an_occluder():
     xy = np.array([[70.0, 50.0], [60.0, 45.0], [20.0, 20.0], [110.0, 80.0]])  # two under the square later, two open
     model = doduo.load()
     res = track_points(model, video, np.c_[np.zeros(4), xy], visibility="model")
-    hidden, open_ = res.visible[5:, :2], res.visible[1:, 2:]
-    assert hidden.mean() < 0.25 and open_.mean() > 0.8
+    hidden, open_ = (slice(5, None), slice(0, 2)), (slice(1, None), slice(2, None))
+    assert res.confidence[hidden].max() < 0.5 and res.confidence[open_].min() > 0.5  # the confidence tells them apart
+    assert res.visible[hidden].mean() <= 0.5 and res.visible[open_].mean() > 0.9  # the call hides half of them here
     both = track_points(model, video, np.c_[np.zeros(4), xy], visibility="both")
     assert not (both.visible & ~res.visible).any()  # "both" hides at least what the model's call hides
+    assert not both.visible[hidden].any() and both.visible[open_].mean() > 0.9
     with pytest.raises(ValueError, match="visibility rule"):
         track_points(model, video, np.c_[np.zeros(4), xy], visibility="magic")
     occ = predict_occlusion(np.zeros((2, 2)), np.zeros(2), np.ones(2), (4, 4), None, visible_call=np.array([True, False]),

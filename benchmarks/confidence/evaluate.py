@@ -13,7 +13,9 @@ TOLERANCE_PX" against the rest (occluded pixels count as wrong where occlusion i
 pixels with confidence >= 0.9, ``share_09`` is their share and ``right_09`` the fraction right;
 ``reliability`` lists (mean confidence, fraction right, share) per tenth of confidence. For Doduo
 models ``auroc_peak`` is the same ranking by the network's peak probability (what ``confidence``
-was before). ``visible_accuracy`` / ``occluded_recall`` judge the visibility mask on ``occluders``.
+was before). ``visible_accuracy`` / ``occluded_recall`` judge the visibility call on ``occluders``,
+and ``balanced_accuracy_call`` / ``balanced_accuracy_fb_call`` compare it with the paper's
+forward-backward rule (round trip > 4 px at a 256-px longer side, or out of view).
 
     python benchmarks/confidence/evaluate.py            # writes evaluate.json and evaluate.md here
 """
@@ -31,6 +33,8 @@ import torch
 
 import doduo
 from doduo.confidence import TOLERANCE_PX
+from doduo.conventions import coords_grid, outside_image, sample
+from doduo.track.protocol import FB_THRESHOLD
 
 HERE = Path(__file__).resolve().parent
 MODELS = {"doduo+dis": ("doduo", {}), "doduo": ("doduo", {"refine": None}), "dis": ("dis", {})}
@@ -83,9 +87,14 @@ def motorcycle_pairs() -> list[dict]:
 @torch.no_grad()
 def judge_pair(model, pair: dict) -> dict[str, np.ndarray]:
     """Per scored pixel/point: error (px, NaN where unknown), visible, confidence, visible call, peak probability."""
-    res = model.predict(pair["src"], pair["dst"])
+    res, back = model.predict_bidirectional(pair["src"], pair["dst"])
     flow = res.flow[0].permute(1, 2, 0).cpu().numpy()  # [H, W, 2]
     conf, vis_call = res.confidence[0].cpu().numpy(), res.visible[0].cpu().numpy()
+    h, w = flow.shape[:2]  # the paper's forward-backward call: round trip <= 4 px at a 256-px longer side, in view
+    p = coords_grid(1, h, w).permute(0, 2, 3, 1).reshape(1, -1, 2)
+    f = res.flow.permute(0, 2, 3, 1).reshape(1, -1, 2)
+    trip = (f + sample(back.flow, p + f, padding="border")).norm(dim=-1)[0].reshape(h, w).numpy()
+    fb_call = (trip <= FB_THRESHOLD * max(h, w) / 256) & ~outside_image((p + f)[0].reshape(h, w, 2).numpy(), (h, w))
     peak = None
     if res.peak_probability is not None:  # the network's peak probability, nearest cell per pixel
         from doduo.conventions import full_to_low_coords
@@ -98,11 +107,12 @@ def judge_pair(model, pair: dict) -> dict[str, np.ndarray]:
         x, y = pair["points"][:, 0].round().astype(int), pair["points"][:, 1].round().astype(int)
         err = np.linalg.norm(pair["points"] + flow[y, x] - pair["truth"], axis=-1)
         return {"err": err, "visible": np.ones(len(err), bool), "conf": conf[y, x], "call": vis_call[y, x],
-                "peak": None if peak is None else peak[y, x]}
+                "fb_call": fb_call[y, x], "peak": None if peak is None else peak[y, x]}
     err = np.where(pair["known"], np.linalg.norm(flow - pair["flow"], axis=-1), np.nan)
     keep = pair["known"].reshape(-1)
     return {"err": err.reshape(-1)[keep], "visible": pair["visible"].reshape(-1)[keep], "conf": conf.reshape(-1)[keep],
-            "call": vis_call.reshape(-1)[keep], "peak": None if peak is None else peak.reshape(-1)[keep]}
+            "call": vis_call.reshape(-1)[keep], "fb_call": fb_call.reshape(-1)[keep],
+            "peak": None if peak is None else peak.reshape(-1)[keep]}
 
 
 def scores(j: dict[str, np.ndarray]) -> dict:
@@ -128,13 +138,16 @@ def scores(j: dict[str, np.ndarray]) -> dict:
     if (~vis).any():
         out["visible_accuracy"] = float((j["call"] == vis).mean())
         out["occluded_recall"] = float((~j["call"][~vis]).mean())
+        for rule in ("call", "fb_call"):  # the model's visibility call, the paper's forward-backward rule
+            out[f"balanced_accuracy_{rule}"] = float(0.5 * (j[rule][vis].mean() + (~j[rule][~vis]).mean()))
     return out
 
 
 def table(report: dict) -> str:
     """The report as a Markdown table."""
-    rows = ["| set | model | AUROC (≤2 vs >8 px) | AUROC peak prob. | AUROC right | share conf ≥ 0.9 | right of conf ≥ 0.9 | Brier | visible acc. | occluded recall |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| set | model | AUROC (≤2 vs >8 px) | AUROC peak prob. | AUROC right | share conf ≥ 0.9 | right of conf ≥ 0.9 | Brier | "
+            "visible acc. | occluded recall | bal. acc. call / fb rule |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def f(v, pct=False):
         return "–" if v is None else (f"{100 * v:.1f} %" if pct else f"{v:.3f}")
@@ -143,7 +156,8 @@ def table(report: dict) -> str:
         for m, r in models.items():
             rows.append(f"| {s} | {m} | {f(r['auroc'])} | {f(r.get('auroc_peak'))} | {f(r['auroc_right'])} | "
                         f"{f(r['share_09'], True)} | {f(r['right_09'], True)} | {f(r['brier'])} | "
-                        f"{f(r.get('visible_accuracy'), True)} | {f(r.get('occluded_recall'), True)} |")
+                        f"{f(r.get('visible_accuracy'), True)} | {f(r.get('occluded_recall'), True)} | "
+                        f"{f(r.get('balanced_accuracy_call'))} / {f(r.get('balanced_accuracy_fb_call'))} |")
     return "\n".join(rows) + "\n"
 
 

@@ -5,6 +5,8 @@ Run: ``.venv/bin/python benchmarks/performance/bench_speed.py --json benchmarks/
 
 Contenders (``name: what``):
 - ``default``: ``doduo.load()`` as shipped (the network at its own working size, DIS at the input size);
+- ``confidence``: the default's ``predict`` (the flow with its per-pixel confidence and visibility,
+  docs/confidence.md: the backward flow and the cues besides);
 - ``network``: ``doduo.load(refine=None)``, the paper's method (the network at the input size under the
   pixel budget);
 - ``dis``: OpenCV DIS, medium preset, on the grayscale pair (colour conversion included);
@@ -31,7 +33,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SIZES = ("256x256", "480x848", "720x1280", "1080x1920", "2160x3840")
-CONTENDERS = ("default", "network", "dis", "authors")
+CONTENDERS = ("default", "confidence", "network", "dis", "authors")
 AUTHORS_MAX_PIXELS = 480 * 848
 SLOW, SLOW_ONE_ROUND = ("network", "authors"), 480 * 848  # these run one round from this many pixels on
 
@@ -65,8 +67,8 @@ def child(kind: str, h: int, w: int, threads: int) -> dict:
         import doduo
 
         warnings.simplefilter("ignore")  # the pixel-budget notice of the network alone at large sizes
-        model = doduo.load() if kind == "default" else doduo.load(refine=None)
-        run = lambda: model.flow(src, dst)  # noqa: E731
+        model = doduo.load(refine=None) if kind == "network" else doduo.load()
+        run = (lambda: model.predict(src, dst)) if kind == "confidence" else (lambda: model.flow(src, dst))  # noqa: E731
     with torch.no_grad():
         run()
         t = time.perf_counter()

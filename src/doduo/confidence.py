@@ -48,6 +48,8 @@ class Calibration:
         cues: names of the cues used, in the order of the weights (a subset of :data:`CUES`).
         weights, bias: logistic regression of P(visible and error <= ``tolerance_px``).
         visible_weights, visible_bias: logistic regression of P(visible).
+        visible_threshold: a point is called visible when P(visible) exceeds it (chosen on the fitting set
+            for the best balanced accuracy: most points are visible, so 0.5 would miss most occlusions).
         tolerance_px: the error bound the confidence refers to (input pixels).
         fitted_on: what the weights were fitted on, in words.
     """
@@ -57,6 +59,7 @@ class Calibration:
     bias: float
     visible_weights: tuple[float, ...]
     visible_bias: float
+    visible_threshold: float = 0.5
     tolerance_px: float = TOLERANCE_PX
     fitted_on: str = ""
 
@@ -65,6 +68,8 @@ class Calibration:
         if unknown or len(self.weights) != len(self.cues) or len(self.visible_weights) != len(self.cues):
             raise ValueError(f"calibration: cues {self.cues} must be among {CUES} with one weight each "
                              f"(got {len(self.weights)} and {len(self.visible_weights)} weights)")
+        if not 0 < self.visible_threshold < 1:
+            raise ValueError(f"calibration: visible_threshold must be in (0, 1), got {self.visible_threshold}")
 
     def _logit(self, cues: dict[str, torch.Tensor], weights: Sequence[float], bias: float) -> torch.Tensor:
         missing = [c for c in self.cues if c not in cues]
@@ -80,9 +85,13 @@ class Calibration:
         """P(visible and error <= ``tolerance_px``), same shape as each cue."""
         return torch.sigmoid(self._logit(cues, self.weights, self.bias))
 
-    def visible(self, cues: dict[str, torch.Tensor]) -> torch.Tensor:
+    def visible_probability(self, cues: dict[str, torch.Tensor]) -> torch.Tensor:
         """P(the source point is visible in the target), same shape as each cue."""
         return torch.sigmoid(self._logit(cues, self.visible_weights, self.visible_bias))
+
+    def visible(self, cues: dict[str, torch.Tensor]) -> torch.Tensor:
+        """The visibility call: bool, P(visible) > ``visible_threshold``, same shape as each cue."""
+        return self.visible_probability(cues) > self.visible_threshold
 
     def save(self, path: "str | Path") -> None:
         """Write as JSON."""

@@ -369,7 +369,7 @@ class CorrespondenceModel(nn.Module):
         """``fwd`` (a -> b) and ``bwd`` (b -> a), input-size results, with their confidence and visibility set."""
         cal = self.confidence_calibration
         for res, cues in zip((fwd, bwd), self.confidence_cues(fwd, bwd, a, b)):
-            res.confidence, res.visible = cal.confidence(cues), cal.visible(cues) > 0.5
+            res.confidence, res.visible = cal.confidence(cues), cal.visible(cues)
             res.tolerance_px = cal.tolerance_px
         return fwd, bwd
 

@@ -241,7 +241,7 @@ class DoduoModel(CorrespondenceModel):
 
         def judged(points: torch.Tensor, cues: dict) -> MatchResult:
             return MatchResult(points=points.cpu(), confidence=cal.confidence(cues).clamp(0, 1).cpu(),
-                               visible=(cal.visible(cues) > 0.5).cpu())
+                               visible=cal.visible(cues).cpu())
 
         def nearest_pixel(x: torch.Tensor) -> torch.Tensor:  # [n, N, 2] -> the pixel centres nearest, in the image
             return torch.stack([x[..., 0].round().clamp(0, w - 1), x[..., 1].round().clamp(0, h - 1)], -1)
