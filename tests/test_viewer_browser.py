@@ -117,9 +117,11 @@ def _check_clicks(driver, case, clicks) -> list[float]:
         np.testing.assert_allclose(drawn, ref.points[0].numpy(), atol=1.0)  # and it is drawn there
     exported = driver.execute_script("return window.doduoViewer.exportData();")
     assert len(exported["points"]) == len(clicks)
-    ref = model.match(*pair, np.array([p["source"] for p in exported["points"]], np.float32))
+    pts = np.array([p["source"] for p in exported["points"]], np.float32)
+    ref = model.match(*pair, pts)
     np.testing.assert_allclose([p["target"] for p in exported["points"]], ref.points.numpy(), atol=1e-3)
-    np.testing.assert_allclose([p["confidence"] for p in exported["points"]], ref.confidence.numpy(), atol=1e-4)
+    dense = model.match_from(model.predict(*pair), pts)  # the confidence of the cached dense pass at each pixel
+    np.testing.assert_allclose([p["confidence"] for p in exported["points"]], dense.confidence.numpy(), atol=1e-4)
     colors = driver.execute_script("return window.doduoViewer.state.points.map(p => p.color);")
     assert len(set(colors)) == len(clicks)
     if session.inspection.candidates is not None:  # candidate set / heatmap drawn on the target

@@ -126,7 +126,7 @@ def test_overlays_warp_target_onto_source(session):
     err_warped = np.abs(s.layers.warped[interior].astype(float) - src[interior]).mean()
     err_raw = np.abs(dst[interior].astype(float) - src[interior]).mean()
     assert err_warped < 0.5 * err_raw, (err_warped, err_raw)
-    assert s.layers.flow.shape == s.layers.fb.shape == src.shape
+    assert s.layers.flow.shape == s.layers.fb.shape == s.layers.confidence.shape == src.shape
 
 
 def test_fb_error_map_values():
@@ -162,7 +162,7 @@ def test_static_page_is_self_contained(session):
     assert data["meta"]["size"] == [250, 240] and data["meta"]["grid"] == [32, 30]
     assert data["meta"]["images"]["src"].startswith("data:image/jpeg;base64,")
     np.testing.assert_array_equal(unpack(data["arrays"]["grid_fwd"]), session.inspection.grid_fwd)
-    assert len(html) < 600_000  # compact: images, overlays and the candidate sets of 960 cells
+    assert len(html) < 900_000  # compact: images, four overlays, the dense float32 confidence and 960 cells' candidate sets
 
 
 def test_full_doduo_network_in_the_official_layout(official_ckpt):

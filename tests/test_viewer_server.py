@@ -61,7 +61,7 @@ def test_images_are_the_inputs_and_layers_have_their_size(setup):
         status, headers, body = request(server, "GET", path)
         assert status == 200 and headers["Content-Type"] == "image/png"
         np.testing.assert_array_equal(np.asarray(Image.open(io.BytesIO(body))), ref)
-    for name in ("flow", "warped", "fb"):
+    for name in ("flow", "warped", "fb", "confidence"):
         status, _, body = request(server, "GET", f"/layer/{name}.png")
         assert status == 200 and Image.open(io.BytesIO(body)).size == (src.shape[1], src.shape[0])
 

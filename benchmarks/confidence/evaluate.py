@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 import doduo
+from doduo.eval.resume import write_json_atomic
 from doduo.confidence import TOLERANCE_PX
 from doduo.conventions import coords_grid, outside_image, sample
 from doduo.track.protocol import FB_THRESHOLD
@@ -171,10 +172,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     makers = {"occluders": lambda: occluder_pairs(args.pairs), "stress": stress_pairs, "motorcycle": motorcycle_pairs}
-    report = {"tolerance_px": TOLERANCE_PX, "sets": {}}
+    out_json = args.out.with_suffix(".json")  # runs of some models or sets add to (replace in) the report
+    report = json.loads(out_json.read_text()) if out_json.exists() else {"tolerance_px": TOLERANCE_PX, "sets": {}}
     for s in args.sets:
         pairs = makers[s]()
-        report["sets"][s] = {}
+        report["sets"].setdefault(s, {})
         for name in args.models:
             load_name, kw = MODELS[name]
             model = doduo.load(load_name, **kw)
@@ -184,8 +186,8 @@ def main(argv=None) -> int:
             report["sets"][s][name] = scores(j)
             report["sets"][s][name]["seconds"] = round(time.perf_counter() - t0, 1)
             print(s, name, json.dumps({k: v for k, v in report["sets"][s][name].items() if k != "reliability"}), flush=True)
-    args.out.with_suffix(".json").write_text(json.dumps(report, indent=1) + "\n")
-    args.out.with_suffix(".md").write_text(table(report))
+            write_json_atomic(out_json, report)  # after every model: a killed run keeps what it measured
+            args.out.with_suffix(".md").write_text(table(report))
     print(table(report))
     return 0
 

@@ -1,4 +1,4 @@
-"""Whole-image overlays of an inspected pair (flow colour, warped target, forward-backward map) and encoding.
+"""Whole-image overlays of an inspected pair (flow colour, warped target, forward-backward map, confidence) and encoding.
 
 All overlays live in the *source* frame, so the page can lay them over the source image.
 """
@@ -26,12 +26,14 @@ class Layers:
         flow: flow colour (Middlebury colour wheel: direction = colour, white = zero, full at ``flow_max`` px).
         warped: the target warped into the source frame with the forward flow (black = outside).
         fb: forward-backward error ``|f(p) + b(p + f(p))|``, magma colour map, white-hot at ``fb_max`` px.
+        confidence: the model's confidence (docs/confidence.md), red 0 -> yellow -> green 1 (``RdYlGn``).
         flow_max, fb_max: the magnitudes of full colour, in pixels.
     """
 
     flow: np.ndarray
     warped: np.ndarray
     fb: np.ndarray
+    confidence: np.ndarray
     flow_max: float
     fb_max: float
 
@@ -49,7 +51,7 @@ def fb_error_map(flow: np.ndarray, flow_bwd: np.ndarray) -> np.ndarray:
 
 
 def make_layers(insp: PairInspection) -> Layers:
-    """Compute the three overlays of an inspection."""
+    """Compute the four overlays of an inspection."""
     mag = np.hypot(insp.flow[0], insp.flow[1])
     flow_max = max(float(np.percentile(mag, 99)), 1.0)
     dst = torch.from_numpy(insp.dst).permute(2, 0, 1)[None].float() / 255  # [1, 3, H, W]
@@ -61,6 +63,7 @@ def make_layers(insp: PairInspection) -> Layers:
         flow=flow_to_color(insp.flow, max_mag=flow_max),
         warped=(warped.permute(1, 2, 0).numpy() * 255).round().astype(np.uint8),
         fb=(fb * 255).round().astype(np.uint8),
+        confidence=(colormaps["RdYlGn"](np.clip(insp.confidence, 0, 1))[..., :3] * 255).round().astype(np.uint8),
         flow_max=flow_max,
         fb_max=fb_max,
     )

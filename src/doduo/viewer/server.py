@@ -3,7 +3,7 @@
 Routes (everything else is 404; nothing is read from disk after start-up):
 
 * ``GET /`` — the page; ``GET /static/viewer.js``, ``/static/viewer.css`` — its code.
-* ``GET /image/src.png``, ``/image/dst.png``, ``/layer/{flow,warped,fb}.png`` — the pair and overlays.
+* ``GET /image/src.png``, ``/image/dst.png``, ``/layer/{flow,warped,fb,confidence}.png`` — the pair and overlays.
 * ``GET /api/meta`` — sizes, grid, stride, model, asset URLs (JSON).
 * ``GET /api/point?x=X&y=Y`` — one source point: target, confidence, forward-backward error,
   grid cell, its candidate cells and their probabilities (JSON).

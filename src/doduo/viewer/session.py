@@ -22,6 +22,7 @@ ASSETS = {
     "flow": ("layer/flow.png", "png"),
     "warped": ("layer/warped.png", "png"),
     "fb": ("layer/fb.png", "png"),
+    "confidence": ("layer/confidence.png", "png"),
 }
 
 
@@ -46,7 +47,8 @@ class ViewerSession:
     def image(self, name: str):
         """The [H, W, 3] uint8 array of an asset name (see ``ASSETS``)."""
         insp, lay = self.inspection, self.layers
-        return {"src": insp.src, "dst": insp.dst, "flow": lay.flow, "warped": lay.warped, "fb": lay.fb}[name]
+        return {"src": insp.src, "dst": insp.dst, "flow": lay.flow, "warped": lay.warped, "fb": lay.fb,
+                "confidence": lay.confidence}[name]
 
     def encoded_assets(self, fmt_photos: str = "png") -> dict[str, tuple[str, bytes]]:
         """Asset name -> (format, encoded bytes); ``fmt_photos`` applies to src, dst, warped and flow."""
@@ -75,7 +77,7 @@ class ViewerSession:
             "fb_max": round(self.layers.fb_max, 3),
             "inference_s": round(self.inference_s, 3),
             "images": {"src": urls["src"], "dst": urls["dst"]},
-            "layers": {k: urls[k] for k in ("flow", "warped", "fb")},
+            "layers": {k: urls[k] for k in ("flow", "warped", "fb", "confidence")},
         }
 
 

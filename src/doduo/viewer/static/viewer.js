@@ -249,6 +249,7 @@
       flow: `hue = direction, saturation = magnitude (full at ${fmt(m.flow_max)} px)`,
       warped: "the target warped into the source frame with the flow (black: outside the target)",
       fb: `|forward + backward| flow at each source pixel: black 0 px, white ${fmt(m.fb_max)} px or more`,
+      confidence: "probability that the pixel is visible in the target and its flow within 2 px: red 0, yellow 0.5, green 1",
     }[v];
   }
   function render() {
