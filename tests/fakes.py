@@ -15,7 +15,8 @@ from torch import nn
 
 from doduo.backbones.backbone import SemanticBackbone
 from doduo.baselines.opencv_flow import DISFlow
-from doduo.interface import CorrespondenceModel, FlowResult, MatchResult
+from doduo.interface import CorrespondenceModel
+from doduo.results import FlowResult, MatchResult
 from doduo.model import DoduoModel
 from doduo.models.semantic_flow import SemanticFlowNet
 

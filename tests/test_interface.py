@@ -16,7 +16,8 @@ from torch import nn
 from fakes import FixedFlowModel, PatchPrior, TinyBackbone, shifted_pair, tiny_model
 
 from doduo.conventions import upsample_flow
-from doduo.interface import CorrespondenceModel, FlowResult, MatchResult
+from doduo.interface import CorrespondenceModel
+from doduo.results import FlowResult, MatchResult
 from doduo.io import normalize, to_pair
 from doduo.model import DoduoModel
 from doduo.models.doduo_net import DoduoNet

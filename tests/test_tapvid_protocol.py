@@ -11,7 +11,8 @@ import skimage.data
 
 from fakes import ReadAheadDIS
 
-from doduo.interface import CorrespondenceModel, MatchResult
+from doduo.interface import CorrespondenceModel
+from doduo.results import MatchResult
 from doduo.baselines.opencv_flow import DISFlow
 from doduo.baselines.simple import ZeroFlow
 from doduo.cli import main

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .interface import CorrespondenceModel, FlowResult, MatchResult
+from .interface import CorrespondenceModel
+from .results import FlowResult, MatchResult
 from .registry import DEFAULT_MODEL, UnknownNameError
 
 

@@ -14,8 +14,8 @@ import torch
 
 from .conventions import full_to_low_coords, low_to_full_coords, sample
 from .confidence import Grey, normalised_grey, point_cues
-from .interface import (CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_finite, check_frame_size,
-                        sample_judgement, single_pair)
+from .interface import CorrespondenceModel, _points_tensor, check_finite, check_frame_size, single_pair
+from .results import FlowResult, MatchResult, sample_judgement
 from .io import ImageLike, normalize, to_batch
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network

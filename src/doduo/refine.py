@@ -21,7 +21,8 @@ import numpy as np
 import torch
 
 from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
-from .interface import CorrespondenceModel, FlowResult, MatchResult, _points_tensor, check_frame_size, single_pair
+from .interface import CorrespondenceModel, _points_tensor, check_frame_size, single_pair
+from .results import FlowResult, MatchResult
 from .io import ImageLike, to_batch
 
 REFINERS = ("dis",)  # the values of doduo.load's ``refine`` option (besides None)

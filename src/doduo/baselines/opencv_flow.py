@@ -12,7 +12,8 @@ import cv2
 import numpy as np
 import torch
 
-from ..interface import CorrespondenceModel, FlowResult
+from ..interface import CorrespondenceModel
+from ..results import FlowResult
 from ..registry import register_model
 
 

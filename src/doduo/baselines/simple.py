@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import torch
 
-from ..interface import CorrespondenceModel, FlowResult
+from ..interface import CorrespondenceModel
+from ..results import FlowResult
 from ..registry import register_model
 
 

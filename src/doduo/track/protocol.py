@@ -70,7 +70,7 @@ def match_with_backward(
 
 
 def _frame_matches(res, fb_error: np.ndarray) -> FrameMatches:
-    """A :class:`~doduo.interface.MatchResult` as numpy :class:`FrameMatches`."""
+    """A :class:`~doduo.results.MatchResult` as numpy :class:`FrameMatches`."""
     return FrameMatches(points=res.points.detach().cpu().numpy().astype(np.float64),
                         confidence=res.confidence.detach().cpu().numpy().astype(np.float64), fb_error=fb_error,
                         visible=res.visible.detach().cpu().numpy().astype(bool))

@@ -20,7 +20,8 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ..interface import CorrespondenceModel, FlowResult
+from ..interface import CorrespondenceModel
+from ..results import FlowResult
 from ..io import ImageLike, to_pair
 from ..models.matching import Matching
 
