@@ -66,14 +66,14 @@ def test_an_interrupted_match_leaves_no_folder_that_looks_like_a_result(tmp_path
     def broken(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(po, "draw_matches", broken)  # fails after flow.npy, flow.flo, flow.png, warped.png
+    monkeypatch.setattr(po, "draw_matches", broken)  # fails after the flow, confidence and visibility files and warped.png
     out = tmp_path / "out"
     assert main(["match", str(a), str(b), "-o", str(out), "--model", "zero"]) == 1
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png"]
     monkeypatch.undo()
     assert main(["match", str(a), str(b), "-o", str(out), "--model", "zero"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert sorted(p.name for p in out.iterdir()) == summary["files"] and len(summary["files"]) == 6
+    assert sorted(p.name for p in out.iterdir()) == summary["files"] and len(summary["files"]) == 8
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png", "out"]
 
 

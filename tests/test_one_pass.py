@@ -23,6 +23,7 @@ from doduo.io import read_flo
 from doduo.model import DoduoModel
 from doduo.models.doduo_net import DoduoNet
 from doduo.pair_outputs import write_pair_outputs
+from doduo.results import sample_judgement
 from doduo.track import track_points
 from doduo.viz import draw_matches
 
@@ -80,7 +81,10 @@ def test_write_pair_outputs_runs_the_network_once_and_writes_the_same_files(tiny
     # predict encodes the two images as one batch, match one at a time: float rounding, amplified by
     # the soft-argmax of random weights (the shipped model gave identical files at 500 x 741)
     np.testing.assert_allclose(new.points.numpy(), old.points.numpy(), atol=1e-3)
-    np.testing.assert_allclose(new.confidence.numpy(), old.confidence.numpy(), atol=5e-3)  # (and the 60 x 90 resampling)
+    # the confidence: match_from's is the dense pass's at each point's pixel; the sparse path computes the same cues
+    # from the 1/8 flow, which the resampling of this 60 x 90 input and the random weights' steep flows spread
+    np.testing.assert_array_equal(new.confidence.numpy(), sample_judgement(res, torch.from_numpy(pts))[0].numpy())
+    np.testing.assert_allclose(new.confidence.numpy(), old.confidence.numpy(), atol=0.06)
     with Image.open(tmp_path / "matches.png") as im:
         np.testing.assert_array_equal(np.asarray(im), draw_matches(a, b, pts, new.points.numpy(), confidence=new.confidence.numpy()))
     np.testing.assert_array_equal(np.load(tmp_path / "confidence.npy"), res.confidence[0].numpy())

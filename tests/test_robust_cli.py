@@ -82,7 +82,8 @@ def test_match_lists_only_the_files_it_wrote(tmp_path, pair, capsys):
     rc, stdout, _ = run_cli(["match", str(pair[0]), str(pair[1]), "-o", str(out), "--model", "zero", "--quiet"], capsys)
     assert rc == 0
     files = json.loads(stdout)["files"]
-    assert files == sorted(["flow.npy", "flow.flo", "flow.png", "warped.png", "matches.png", "summary.json"])
+    assert files == sorted(["flow.npy", "flow.flo", "flow.png", "confidence.npy", "visible.npy", "warped.png", "matches.png",
+                            "summary.json"])
     assert (out / "notes.txt").read_text() == "mine"
 
 
