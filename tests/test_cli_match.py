@@ -77,6 +77,19 @@ def test_an_interrupted_match_leaves_no_folder_that_looks_like_a_result(tmp_path
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.png", "out"]
 
 
+def test_a_staging_folder_left_by_a_hard_kill_is_named_and_removed(tmp_path, capsys):
+    """A kill that allowed no clean-up leaves ``.out.partial-*``: the next run into ``out`` says so and removes it."""
+    a, b = _pair_files(tmp_path)
+    stale = tmp_path / ".out.partial-abc123"
+    stale.mkdir()
+    (stale / "flow.npy").write_bytes(b"half")
+    other = tmp_path / ".other.partial-x"  # another output's staging is not touched
+    other.mkdir()
+    assert main(["match", str(a), str(b), "-o", str(tmp_path / "out"), "--model", "zero"]) == 0
+    assert "interrupted" in capsys.readouterr().err and ".out.partial-abc123" not in [p.name for p in tmp_path.iterdir()]
+    assert other.is_dir() and (tmp_path / "out" / "summary.json").is_file()
+
+
 def test_flow_png_carries_its_colour_key(tmp_path):
     from doduo.viz import flow_key
 

@@ -31,6 +31,7 @@ from typing import NamedTuple, Optional, Sequence
 import torch
 import torch.nn.functional as F
 
+from .atomic import atomic_write
 from .conventions import coords_grid, full_to_low_coords, outside_image, sample
 
 TOLERANCE_PX = 2.0  # a flow counts as right within this many input pixels of the truth
@@ -94,8 +95,9 @@ class Calibration:
         return self.visible_probability(cues) > self.visible_threshold
 
     def save(self, path: "str | Path") -> None:
-        """Write as JSON."""
-        Path(path).write_text(json.dumps(asdict(self), indent=1) + "\n")
+        """Write as JSON (atomically: a killed fit never leaves a half-written file)."""
+        with atomic_write(path) as tmp:
+            tmp.write_text(json.dumps(asdict(self), indent=1) + "\n")
 
     @classmethod
     def from_json(cls, text: str) -> "Calibration":

@@ -48,6 +48,10 @@ def write_pair_outputs(model: CorrespondenceModel, src: ImageLike, dst: ImageLik
     res = model.predict(a, b)
     say(f"inference took {time.perf_counter() - t0:.1f} s; writing {out}/ ...")
     out.parent.mkdir(parents=True, exist_ok=True)
+    for old in sorted(out.parent.glob(f".{out.name}.partial-*")):  # a run killed without clean-up left its staging
+        if old.is_dir():
+            say(f"an earlier run into {out} was interrupted before it finished: removing its staging folder {old.name}")
+            shutil.rmtree(old, ignore_errors=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))  # complete-or-absent: staged here
     try:
         summary = _write_staged(model, res, a, b, stage, n_points)
