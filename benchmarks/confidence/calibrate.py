@@ -52,7 +52,7 @@ def pair_samples(model, pair, rng: np.random.Generator, cues: tuple[str, ...]) -
     the paper's forward-backward call ``[n]`` there (visible: round trip <= 4 px at a 256-px longer side)."""
     a, b = doduo.io.to_pair(pair.src, pair.dst)
     fwd, bwd = model._predict_bidirectional(a, b)
-    c = model.confidence_cues(fwd, bwd, a, b)[0]
+    c = model.confidence_cues(fwd, bwd, a, b)
     x = torch.stack([c[k][0] for k in cues], -1).reshape(-1, len(cues)).cpu().numpy()  # [HW, K]
     err = np.linalg.norm(fwd.flow[0].permute(1, 2, 0).cpu().numpy() - pair.flow, axis=-1).reshape(-1)
     visible = pair.valid.reshape(-1)

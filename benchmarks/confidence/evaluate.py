@@ -34,8 +34,9 @@ import torch
 import doduo
 from doduo.eval.resume import write_json_atomic
 from doduo.confidence import TOLERANCE_PX
-from doduo.conventions import coords_grid, outside_image, sample
+from doduo.conventions import outside_image
 from doduo.track.protocol import FB_THRESHOLD
+from doduo.viewer.layers import fb_error_map
 
 HERE = Path(__file__).resolve().parent
 MODELS = {"doduo+dis": ("doduo", {}), "doduo": ("doduo", {"refine": None}), "dis": ("dis", {})}
@@ -92,10 +93,9 @@ def judge_pair(model, pair: dict) -> dict[str, np.ndarray]:
     flow = res.flow[0].permute(1, 2, 0).cpu().numpy()  # [H, W, 2]
     conf, vis_call = res.confidence[0].cpu().numpy(), res.visible[0].cpu().numpy()
     h, w = flow.shape[:2]  # the paper's forward-backward call: round trip <= 4 px at a 256-px longer side, in view
-    p = coords_grid(1, h, w).permute(0, 2, 3, 1).reshape(1, -1, 2)
-    f = res.flow.permute(0, 2, 3, 1).reshape(1, -1, 2)
-    trip = (f + sample(back.flow, p + f, padding="border")).norm(dim=-1)[0].reshape(h, w).numpy()
-    fb_call = (trip <= FB_THRESHOLD * max(h, w) / 256) & ~outside_image((p + f)[0].reshape(h, w, 2).numpy(), (h, w))
+    trip = fb_error_map(res.flow[0].cpu().numpy(), back.flow[0].cpu().numpy())  # [H, W]
+    target = np.stack(np.meshgrid(np.arange(w), np.arange(h)), -1) + flow  # [H, W, 2] (x, y)
+    fb_call = (trip <= FB_THRESHOLD * max(h, w) / 256) & ~outside_image(target, (h, w))
     peak = None
     if res.peak_probability is not None:  # the network's peak probability, nearest cell per pixel
         from doduo.conventions import full_to_low_coords

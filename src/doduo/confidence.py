@@ -18,10 +18,11 @@ Both come from cues the pass already has, measured at the source point ``p`` wit
 A :class:`Calibration` maps them to the two probabilities by logistic regression. Its weights are
 fitted per model on the selection set (held-out photos, exact flow; :mod:`doduo.train.validate`)
 by ``benchmarks/confidence/calibrate.py`` and ship in ``doduo/weights/calibration/``; models
-without their own use :data:`GENERIC` (fitted on OpenCV DIS with the generic cues only).
+without their own use :func:`generic_calibration` (fitted on OpenCV DIS with the generic cues only).
 """
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import asdict, dataclass
 from importlib import resources
@@ -108,6 +109,7 @@ class Calibration:
         return cls(**d)
 
 
+@functools.lru_cache(maxsize=None)  # package data, read once (a Calibration is immutable); predict asks per call
 def shipped_calibration(name: str) -> Optional[Calibration]:
     """The calibration shipped for model ``name`` (e.g. ``"doduo+dis"``, ``"dis"``), or None."""
     f = resources.files("doduo.weights").joinpath("calibration", f"{name}.json")

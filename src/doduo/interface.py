@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from .confidence import Calibration, dense_cues, generic_calibration, normalised_grey
+from .confidence import Calibration, Grey, dense_cues, generic_calibration, normalised_grey
 from .conventions import outside_image, sample
 from .io import ImageLike, to_batch, to_pair
 from .results import FlowResult, MatchResult, sample_judgement
@@ -240,7 +240,7 @@ class CorrespondenceModel(nn.Module):
             fwd, bwd = self._predict(a, b, with_mask=True), self._predict(b, a)
         else:
             fwd, bwd = self._predict_bidirectional(a, b)
-        return self._judge(fwd, bwd, a, b)[0]
+        return self._judge(fwd, bwd, a, b, both=False)[0]  # the backward result is dropped: not judged
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""
@@ -276,22 +276,25 @@ class CorrespondenceModel(nn.Module):
         set (``doduo.load`` sets the one fitted for the model), else the generic one."""
         return self.calibration if self.calibration is not None else generic_calibration()
 
-    def confidence_cues(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor,
-                        b: torch.Tensor) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
-        """The cues (:func:`doduo.confidence.dense_cues`, each ``[B, H, W]``) of ``fwd`` (a -> b) and
+    def confidence_cues(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The cues (:func:`doduo.confidence.dense_cues`, each ``[B, H, W]``) of ``fwd`` (a -> b), given
         ``bwd`` (b -> a), input-size results of images ``a``, ``b`` [B, 3, H, W]; for fitting a calibration."""
-        ga, gb = normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device))
-        out = []
-        for res, other, src, dst in ((fwd, bwd, ga, gb), (bwd, fwd, gb, ga)):
-            refined = res.refine_size is not None and res.coarse_flow is not None
-            out.append(dense_cues(src, dst, res.flow, other.flow, res.peak_probability,
-                                  res.coarse_flow if refined else None, res.stride))
-        return out[0], out[1]
+        return self._cues(fwd, bwd, normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device)))
 
-    def _judge(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
-        """``fwd`` (a -> b) and ``bwd`` (b -> a), input-size results, with their confidence and visibility set."""
+    @staticmethod
+    def _cues(res: FlowResult, other: FlowResult, src: Grey, dst: Grey) -> dict[str, torch.Tensor]:
+        """:meth:`confidence_cues` of ``res`` from the grey levels of its source and target."""
+        refined = res.refine_size is not None and res.coarse_flow is not None
+        return dense_cues(src, dst, res.flow, other.flow, res.peak_probability, res.coarse_flow if refined else None, res.stride)
+
+    def _judge(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor,
+               both: bool = True) -> tuple[FlowResult, FlowResult]:
+        """``fwd`` (a -> b) and ``bwd`` (b -> a), input-size results, with their confidence and visibility
+        set (``fwd``'s only when not ``both``)."""
         cal = self.confidence_calibration
-        for res, cues in zip((fwd, bwd), self.confidence_cues(fwd, bwd, a, b)):
+        ga, gb = normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device))
+        for res, other, src, dst in ((fwd, bwd, ga, gb), (bwd, fwd, gb, ga))[:2 if both else 1]:
+            cues = self._cues(res, other, src, dst)
             res.confidence, res.visible = cal.confidence(cues), cal.visible(cues)
             res.tolerance_px = cal.tolerance_px
         return fwd, bwd

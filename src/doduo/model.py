@@ -177,8 +177,9 @@ class DoduoModel(CorrespondenceModel):
     def _match_from(self, result: FlowResult, p: torch.Tensor) -> MatchResult:
         """:meth:`match`'s sparse path on a :meth:`predict` result of the same pair (no network run).
 
-        Samples the result's coarse flow and confidence exactly as :meth:`match` does, so one
-        :meth:`predict` gives both the dense flow and the matches (equal to float rounding).
+        Samples the result's coarse flow as :meth:`match` does, and its dense confidence at each point's
+        pixel (which :meth:`match` computes from the same cues), so one :meth:`predict` gives both the
+        dense flow and the matches (equal to float rounding).
         """
         if result.coarse_flow is None or not self.matches_from_coarse_flow:
             return super()._match_from(result, p)  # the dense flow, border-clamped as the sparse path
