@@ -62,7 +62,7 @@ def resolve_device(name: str, local_rank: int = 0) -> torch.device:
     """``auto`` -> this process's CUDA device if available, else CPU; ``cuda`` -> ``cuda:local_rank``."""
     if name == "auto":
         return torch.device(f"cuda:{local_rank}") if torch.cuda.is_available() else torch.device("cpu")
-    from .interface import check_device
+    from .checks import check_device
 
     dev = check_device(name)  # a one-line ValueError for a device this build or machine lacks
     if dev.type == "cuda" and dev.index is None:

@@ -14,7 +14,8 @@ import torch
 
 from .conventions import full_to_low_coords, low_to_full_coords, sample
 from .confidence import Grey, normalised_grey, point_cues
-from .interface import CorrespondenceModel, _points_tensor, check_finite, check_frame_size, single_pair
+from .checks import check_finite, check_frame_size, points_tensor, single_pair
+from .interface import CorrespondenceModel
 from .results import FlowResult, MatchResult, sample_judgement
 from .io import ImageLike, normalize, to_batch
 from .models.matching import dense_mask_from, min_grid_cells
@@ -199,7 +200,7 @@ class DoduoModel(CorrespondenceModel):
         in batches of ``frame_batch``. Yields one :class:`MatchResult` per frame, in order.
         """
         q = single_pair(to_batch(query), "match_frames")
-        p = _points_tensor(points, q.shape[-2:])
+        p = points_tensor(points, q.shape[-2:])
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames") for f in frames), p)
 
     @torch.no_grad()
@@ -214,7 +215,7 @@ class DoduoModel(CorrespondenceModel):
         backward :meth:`match` would encode both images again and rerun the transformer.
         """
         q = single_pair(to_batch(query), "match_frames_with_backward")
-        p = _points_tensor(points, q.shape[-2:])
+        p = points_tensor(points, q.shape[-2:])
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames_with_backward") for f in frames), p,
                                     backward=True)
 

@@ -21,7 +21,8 @@ import numpy as np
 import torch
 
 from .baselines.opencv_flow import DIS_PRESETS, to_gray_u8
-from .interface import CorrespondenceModel, _points_tensor, check_frame_size, single_pair
+from .checks import check_frame_size, points_tensor, single_pair
+from .interface import CorrespondenceModel
 from .results import FlowResult, MatchResult
 from .io import ImageLike, to_batch
 
@@ -186,7 +187,7 @@ class RefinedModel(CorrespondenceModel):
         predictions, clamped to the border.
         """
         q = single_pair(to_batch(query), "match_frames_with_backward")
-        p = _points_tensor(points, q.shape[-2:])
+        p = points_tensor(points, q.shape[-2:])
         for fwd, bwd in self.predict_frames_bidirectional(q, frames):
             there = self._match_from(fwd, p)
             yield there, self._match_from(bwd, there.points)

@@ -60,7 +60,7 @@ def device(text: str) -> str:
     """A torch device this build can use (``cpu`` is accepted without importing torch)."""
     if text == "cpu":
         return text
-    from doduo.interface import check_device
+    from doduo.checks import check_device
 
     try:
         check_device(text)
