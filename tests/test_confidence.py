@@ -6,7 +6,8 @@ import pytest
 import torch
 
 import doduo
-from doduo.confidence import CUES, GENERIC_CUES, Calibration, dense_cues, normalised_grey, point_cues, shipped_calibration
+from doduo.confidence import (CUES, GENERIC_CUES, Calibration, dense_cues, normalised_grey, pixel_cues, point_cues,
+                              shipped_calibration)
 from doduo.conventions import coords_grid, sample
 
 
@@ -33,6 +34,31 @@ def test_dense_cues_equal_point_cues_at_pixel_centres():
     sparse = point_cues(ga, gb, p, f, rt, pk, net)
     for k in CUES:
         torch.testing.assert_close(dense[k].reshape(1, -1), sparse[k], atol=1e-5, rtol=0, msg=k)
+
+
+def test_pixel_cues_equal_dense_cues_at_those_pixels():
+    a, b = _smooth_image(seed=5), _smooth_image(seed=6)
+    g = torch.Generator().manual_seed(2)
+    flow, back = torch.randn(2, 1, 2, 48, 64, generator=g) * 4
+    peak, cells = torch.rand(1, 6, 8, generator=g), torch.randn(1, 2, 6, 8, generator=g) * 4
+    ga, gb = normalised_grey(a), normalised_grey(b)
+    dense = dense_cues(ga, gb, flow, back, peak, cells, (8.0, 8.0))
+    px = torch.tensor([[[0.0, 0.0], [63.0, 47.0], [17.0, 30.0], [40.0, 5.0]]])  # [1, 4, 2] pixel centres
+    at = pixel_cues(ga, gb, flow, back, px, peak, cells, (8.0, 8.0))
+    assert set(at) == set(dense) == set(CUES)
+    for k, v in dense.items():
+        torch.testing.assert_close(at[k][0], v[0, px[0, :, 1].long(), px[0, :, 0].long()], atol=1e-5, rtol=0)
+
+
+def test_normalised_grey_is_the_windowed_mean_and_spread():
+    """The separable window equals a 2-D 7x7 mean cut at the border (the definition)."""
+    a = _smooth_image(seed=7) * 0.5 + torch.rand(1, 3, 48, 64, generator=torch.Generator().manual_seed(3)) * 0.5
+    g = a.mean(1, keepdim=True)
+    mean = torch.nn.functional.avg_pool2d(g, 7, 1, 3, count_include_pad=False)
+    spread = (torch.nn.functional.avg_pool2d(g * g, 7, 1, 3, count_include_pad=False) - mean ** 2).clamp_min(0).sqrt()
+    grey = normalised_grey(a)
+    torch.testing.assert_close(grey.spread, spread, atol=1e-5, rtol=0)
+    torch.testing.assert_close(grey.levels, ((g - mean) / (spread + 0.02)).clamp(-3, 3), atol=1e-3, rtol=0)
 
 
 def test_cues_measure_what_they_name():

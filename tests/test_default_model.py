@@ -53,12 +53,12 @@ def network(model):
     """The shipped network alone (what ``doduo.load(refine=None)`` gives): the default model's base network,
     at its own policy (the refined default runs it at 256 px with the prior on the 1/16 grid)."""
     from doduo.model import DoduoModel
-    from doduo.refine import RefinedModel
+    from doduo.refine import DISRefiner
 
-    assert isinstance(model, RefinedModel) and isinstance(model.base, DoduoModel) and model.name == "doduo+dis"
+    assert isinstance(model, DoduoModel) and model.refiner == DISRefiner() and model.name == "doduo+dis"
     alone = doduo.load(refine=None)  # the same weights at the network's own policy (input size, prior on the flow grid)
     assert isinstance(alone, DoduoModel) and alone.max_side is None and alone.net.prior_stride == 8
-    for key, t in model.base.net.state_dict().items():
+    for key, t in model.net.state_dict().items():
         assert torch.equal(t, alone.net.state_dict()[key]), key
     return alone
 

@@ -110,10 +110,7 @@ def test_every_offline_model_answers_the_whole_interface(name, loaded_model, pai
 
 
 def test_loaded_model_is_a_module_with_the_networks_state(loaded_model):
-    refined = loaded_model("doduo")
-    model = refined.base  # the default wraps the network's model in the DIS refinement, which has no tensors
-    assert refined.state_dict().keys() == {f"base.{k}" for k in model.state_dict()}
-    assert dict(refined.named_children()) == {"base": model}
+    model = loaded_model("doduo")  # the refinement stage has no tensors: the state is the network's
     sd = model.state_dict()
     net_sd = model.net.state_dict()
     assert len(sd) == len(net_sd) > 0 and set(sd) == {f"net.{k}" for k in net_sd}

@@ -62,9 +62,9 @@ def test_the_default_runs_its_network_at_its_own_size_and_refines_at_the_input_s
     opts = get_spec("doduo").refined_options
     assert set(opts) == {"max_side", "prior_stride"}
     m = fast_default
-    assert m.base.max_side == opts["max_side"] and m.base.net.prior_stride == opts["prior_stride"]
+    assert m.max_side == opts["max_side"] and m.net.prior_stride == opts["prior_stride"]
     for h, w in ((480, 848), (1080, 1920)):
-        side = m.base.max_side(max(h, w))  # 256 up to 1024-px inputs, then a quarter of the side
+        side = m.max_side(max(h, w))  # 256 up to 1024-px inputs, then a quarter of the side
         nh, nw = m.working_size(h, w)
         assert max(nh, nw) <= side + 8 and m.refine_size(h, w) == (h, w)
     assert m.working_size(480, 848) == (144, 256) and m.working_size(1080, 1920) == (272, 480)
@@ -72,7 +72,7 @@ def test_the_default_runs_its_network_at_its_own_size_and_refines_at_the_input_s
     alone = doduo.load(refine=None)
     assert alone.max_side is None and alone.net.prior_stride == 8 and alone.working_size(480, 640) == (480, 640)
     # a caller's setting wins over the name's
-    assert doduo.load(max_side=128, prior_stride=8).base.max_side == 128
+    assert doduo.load(max_side=128, prior_stride=8).max_side == 128
 
 
 def test_a_known_shift_is_recovered_through_the_small_network(fast_default):

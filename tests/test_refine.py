@@ -14,7 +14,8 @@ from fakes import FixedFlowModel
 import doduo
 from doduo.eval.fingerprint import model_sha256
 from doduo.model import DoduoModel
-from doduo.refine import DISRefiner, RefinedModel, make_refiner
+from doduo.track.tracker import working_side
+from doduo.refine import DISRefiner, add_refinement, make_refiner
 
 H, W, SHIFT = 96, 160, 80  # half the width: DIS alone loses it (measured median error 32 px)
 
@@ -60,14 +61,16 @@ def test_refiner_settings_and_inputs_are_checked():
 
 
 def test_refined_model_is_dis_from_the_base_flow():
-    base = FixedFlowModel((SHIFT + 5.0, -4.0))  # a constant coarse guess
-    model = RefinedModel(base)
+    model = add_refinement(FixedFlowModel((SHIFT + 5.0, -4.0)))  # a constant coarse guess, refined
+    base_name = FixedFlowModel.name
     a, b = (np.repeat(x[..., None], 3, axis=2) for x in shifted_gray())  # RGB copies of the gray pair
     res = model.predict(a, b)
     want = DISRefiner()(*shifted_gray(), np.broadcast_to(np.array([SHIFT + 5.0, -4.0], np.float32), (H, W, 2)))
     np.testing.assert_allclose(res.flow[0].permute(1, 2, 0).numpy(), want, atol=1e-5)
     assert np.median(inner_error(want)) < 0.05
-    assert model.name == f"{base.name}+dis"
+    assert model.name == f"{base_name}+dis" and model.refine_size(H, W) == (H, W)
+    with pytest.raises(ValueError, match="already has a refinement stage"):
+        add_refinement(model)
     fwd, bwd = model.predict_bidirectional(a, b)
     torch.testing.assert_close(fwd.flow, res.flow)
     torch.testing.assert_close(bwd.flow, model.flow(b, a))
@@ -76,18 +79,20 @@ def test_refined_model_is_dis_from_the_base_flow():
 
 
 def test_fingerprint_tells_refined_models_apart():
-    base = FixedFlowModel((1.0, 0.0))
-    refined, other = RefinedModel(base), RefinedModel(base, DISRefiner(variational_iterations=0))
-    assert len({model_sha256(base), model_sha256(refined), model_sha256(other)}) == 3
-    assert model_sha256(refined) == model_sha256(RefinedModel(FixedFlowModel((1.0, 0.0))))
+    base, refined, other = FixedFlowModel((1.0, 0.0)), add_refinement(FixedFlowModel((1.0, 0.0))), FixedFlowModel((1.0, 0.0))
+    other.refiner = DISRefiner(variational_iterations=0)
+    bounded = add_refinement(FixedFlowModel((1.0, 0.0)))
+    bounded.refine_max_side = 64
+    assert len({model_sha256(base), model_sha256(refined), model_sha256(other), model_sha256(bounded)}) == 4
+    assert model_sha256(refined) == model_sha256(add_refinement(FixedFlowModel((1.0, 0.0))))
 
 
 def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     default = loaded_model("doduo")
-    assert isinstance(default, RefinedModel) and default.refiner == DISRefiner() and isinstance(default.base, DoduoModel)
+    assert isinstance(default, DoduoModel) and default.refiner == DISRefiner() and default.name == "doduo+dis"
     network = loaded_model("doduo", refine=None)
-    assert isinstance(network, DoduoModel) and network.name == "doduo"
-    assert not isinstance(loaded_model("dis"), RefinedModel)
+    assert isinstance(network, DoduoModel) and network.name == "doduo" and network.refiner is None
+    assert loaded_model("dis").refiner is None
     img = np.ascontiguousarray(coffee()[:100, :130])  # not multiples of 16: the network runs resized
     from doduo.hub import get_spec
 
@@ -97,8 +102,8 @@ def test_load_refines_the_default_and_nothing_else(loaded_model, tmp_path):
     torch.testing.assert_close(res.coarse_flow, raw.coarse_flow)  # the network's grid flow, before refinement
     from doduo.pretrained import bundled_weights
 
-    assert isinstance(doduo.load(str(bundled_weights())), DoduoModel)  # a weights file: the network's own flow
-    assert isinstance(doduo.load("farneback", refine="dis"), RefinedModel)  # any model can be refined
+    assert doduo.load(str(bundled_weights())).refiner is None  # a weights file: the network's own flow
+    assert doduo.load("farneback", refine="dis").refiner == DISRefiner()  # any model can be refined
     with pytest.raises(ValueError, match="unknown refine='yes'"):
         doduo.load("doduo", refine="yes")
 
@@ -115,9 +120,9 @@ def test_cli_refine_option(tmp_path, capsys):
 
 def test_refined_model_keeps_its_own_resolution_policy():
     """A tracker's ``max_side`` (set on the model it is given) bounds the refined model's work in every path."""
-    model = RefinedModel(FixedFlowModel((SHIFT / 2 + 3.0, -2.0)))  # a guess in working pixels of the half size
+    model = add_refinement(FixedFlowModel((SHIFT / 2 + 3.0, -2.0)))  # a guess in working pixels of the half size
     a, b = (np.repeat(x[..., None], 3, axis=2) for x in shifted_gray())
-    model.max_side = W // 2
+    model.refine_max_side = W // 2
     fwd, bwd = model.predict_bidirectional(a, b)
     assert fwd.working_size == bwd.working_size == (H // 2, W // 2) and fwd.flow.shape == (1, 2, H, W)
     assert model.predict(a, b).working_size == (H // 2, W // 2)
@@ -143,3 +148,31 @@ def test_frames_path_equals_the_pair_path(loaded_model):
             assert fwd.flow.shape[0] == 1 and fwd.working_size == one_fwd.working_size == (128, 160)
     with pytest.raises(ValueError, match="differs from the query"):
         list(loaded_model("doduo").predict_frames_bidirectional(img, [img[:64]]))
+
+
+def test_tracking_path_judges_the_points_as_the_dense_result_would(loaded_model):
+    """``match_frames_with_backward`` of the refined default judges only its points, with the values that
+    ``predict_frames_bidirectional`` then ``match_from`` give (dense judgement sampled at the points),
+    in input pixels of a frame larger than the working size."""
+    img = cv2.resize(coffee(), (320, 256), interpolation=cv2.INTER_AREA)
+    frames = [np.roll(img, (2 * k - 3, 4 + 3 * k), axis=(0, 1)) for k in range(5)]
+    points = [[10.0, 12.0], [160.4, 128.6], [300.0, 240.0], [0.0, 255.0], [77.5, 31.5]]
+    model = loaded_model("doduo")
+    with working_side(model, 160):  # as a tracker sets it: the refinement at 160x128, the results at 320x256
+        assert model.refine_size(256, 320) == (128, 160) and model.working_size(256, 320) == (128, 160)
+        sparse = list(model.match_frames_with_backward(img, frames, points))
+        dense = list(model.predict_frames_bidirectional(img, frames))
+    assert len(sparse) == len(dense) == 5
+    for (there, back), (fwd, bwd) in zip(sparse, dense):
+        want = model.match_from(fwd, points)
+        torch.testing.assert_close(there.points, want.points, atol=1e-4, rtol=0)
+        torch.testing.assert_close(there.confidence, want.confidence, atol=1e-4, rtol=0)
+        assert torch.equal(there.visible, want.visible)
+        home = model._match_from(bwd, there.points)
+        torch.testing.assert_close(back.points, home.points, atol=1e-4, rtol=0)
+        torch.testing.assert_close(back.confidence, home.confidence, atol=1e-4, rtol=0)
+        assert torch.equal(back.visible, home.visible)
+    for k, (there, _) in enumerate(sparse):  # inner points follow the roll (+4 + 3k, 2k - 3), judged right
+        for i in (1, 4):
+            np.testing.assert_allclose(there.points[i].numpy(), np.array(points[i]) + (4 + 3 * k, 2 * k - 3), atol=1.0)
+            assert there.visible[i] and float(there.confidence[i]) > 0.5

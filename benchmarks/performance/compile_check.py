@@ -19,7 +19,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    net = doduo.load().base.net
+    net = doduo.load().net
     x = normalize(torch.rand(2, 3, 144, 256, generator=torch.Generator().manual_seed(0)))
 
     def eager():

@@ -11,7 +11,7 @@ import json
 import time
 
 import doduo
-from doduo.refine import DISRefiner, RefinedModel
+from doduo.refine import DISRefiner
 from doduo.train.validate import selection_pairs, selection_scores
 
 CANDIDATES = {  # name -> DISRefiner settings (None: the network alone)
@@ -28,14 +28,17 @@ CANDIDATES = {  # name -> DISRefiner settings (None: the network alone)
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", required=True)
+    ap.add_argument("--pairs", type=int, default=None, help="synthetic pairs of the selection set (default: the rule's)")
+    ap.add_argument("--size", type=int, nargs=2, default=None, metavar=("H", "W"),
+                    help="size of the selection pairs (default: the rule's); other values only for smoke checks")
     args = ap.parse_args()
-    pairs = selection_pairs()
-    network = doduo.load(refine=None)
+    pairs = selection_pairs(**({"n": args.pairs} if args.pairs else {}), **({"size": tuple(args.size)} if args.size else {}))
+    network = doduo.load(refine=None)  # one network; each candidate sets its refinement stage
     results = {"dis alone (reference, not a candidate)": selection_scores(doduo.load("dis"), pairs)}
     for name, refiner in CANDIDATES.items():
         start = time.perf_counter()
-        model = network if refiner is None else RefinedModel(network, refiner)
-        results[name] = {**selection_scores(model, pairs), "seconds": round(time.perf_counter() - start, 1)}
+        network.refiner = refiner
+        results[name] = {**selection_scores(network, pairs), "seconds": round(time.perf_counter() - start, 1)}
     for name, r in results.items():
         print(f"{name}: score {r['score']:.2f} px (synthetic EPE {r['synthetic_epe']:.2f}, within 1 px "
               f"{100 * r['synthetic_within_1']:.1f} %; shift EPE {r['shift_epe']:.2f}, within 1 px {100 * r['shift_within_1']:.1f} %)")

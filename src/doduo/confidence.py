@@ -134,11 +134,21 @@ class Grey(NamedTuple):
 def normalised_grey(images: torch.Tensor) -> Grey:
     """:class:`Grey` of ``images`` [B, 3, H, W] in [0, 1] (mean and spread over a ``_WINDOW`` square)."""
     g = images.float().mean(1, keepdim=True)  # [B, 1, H, W]
-    pad = _WINDOW // 2
-    mean = F.avg_pool2d(g, _WINDOW, 1, pad, count_include_pad=False)
-    var = F.avg_pool2d(g * g, _WINDOW, 1, pad, count_include_pad=False) - mean * mean
-    spread = var.clamp_min(0).sqrt()
+    moments = _box_mean(torch.cat([g, g * g], 1))  # [B, 2, H, W]: local mean of g and of g^2
+    mean = moments[:, :1]
+    spread = (moments[:, 1:] - mean * mean).clamp_min(0).sqrt()
     return Grey(((g - mean) / (spread + _SPREAD_FLOOR)).clamp(-3, 3), spread)
+
+
+def _box_mean(x: torch.Tensor) -> torch.Tensor:
+    """The mean of ``x`` [B, C, H, W] over a ``_WINDOW`` square around each pixel, cut at the border.
+
+    Two 1-D passes (rows, then columns): the same values as a 2-D ``avg_pool2d`` with
+    ``count_include_pad=False`` (the window's count factorises), about 4x faster on a CPU.
+    """
+    pad = _WINDOW // 2
+    x = F.avg_pool2d(x, (1, _WINDOW), 1, (0, pad), count_include_pad=False)
+    return F.avg_pool2d(x, (_WINDOW, 1), 1, (pad, 0), count_include_pad=False)
 
 
 def _cues(fb: torch.Tensor, outside: torch.Tensor, photo: torch.Tensor, spread: torch.Tensor, flow_norm: torch.Tensor,
@@ -195,12 +205,35 @@ def dense_cues(src: Grey, dst: Grey, flow: torch.Tensor, backward: torch.Tensor,
     there = sample(torch.cat([backward.float(), dst.levels], 1), target, padding="border")  # [B, HW, 3]
     round_trip = (f + there[..., :2]).norm(dim=-1)  # [B, HW]
     photo = (src.levels.reshape(b, h * w) - there[..., 2]).abs()
-    peak = step = None
-    if peak_cells is not None or network_cells is not None:
-        grid_p = full_to_low_coords(p, p.new_tensor([float(stride[0]), float(stride[1])]))  # [B, HW, 2] grid coordinates
-        if peak_cells is not None:
-            peak = sample(peak_cells[:, None].float(), grid_p, mode="nearest", padding="border")[..., 0]
-        if network_cells is not None:
-            step = (f - sample(network_cells.float(), grid_p, padding="border")).norm(dim=-1)
+    peak, network = _on_grid(p, peak_cells, network_cells, stride)
+    step = None if network is None else (f - network).norm(dim=-1)
     cues = _cues(round_trip, outside_image(target, (h, w)), photo, src.spread.reshape(b, h * w), f.norm(dim=-1), peak, step)
     return {k: v.view(b, h, w) for k, v in cues.items()}
+
+
+def pixel_cues(src: Grey, dst: Grey, flow: torch.Tensor, backward: torch.Tensor, pixels: torch.Tensor,
+               peak_cells: Optional[torch.Tensor] = None, network_cells: Optional[torch.Tensor] = None,
+               stride: Sequence[float] = (1.0, 1.0)) -> dict[str, torch.Tensor]:
+    """:func:`dense_cues` at the pixel centres ``pixels`` [B, N, 2] only, each ``[B, N]`` (the same values).
+
+    For callers that need a few points of a dense result (tracking): the flows are read at those
+    pixels instead of judging every pixel. Arguments as :func:`dense_cues`.
+    """
+    f = sample(flow.float(), pixels, padding="border")  # [B, N, 2]: exact at pixel centres
+    round_trip = f + sample(backward.float(), pixels + f, padding="border")  # [B, N, 2]
+    return point_cues(src, dst, pixels, f, round_trip, *_on_grid(pixels, peak_cells, network_cells, stride))
+
+
+def _on_grid(p: torch.Tensor, peak_cells: Optional[torch.Tensor], network_cells: Optional[torch.Tensor],
+             stride: Sequence[float]) -> tuple[Optional[torch.Tensor], Optional[torch.Tensor]]:
+    """At pixel centres ``p`` [B, N, 2]: the grid's peak probability [B, N] (nearest cell) and the network's
+    flow [B, N, 2] (bilinear on the grid), each None without its grid."""
+    if peak_cells is None and network_cells is None:
+        return None, None
+    grid_p = full_to_low_coords(p, p.new_tensor([float(stride[0]), float(stride[1])]))  # [B, N, 2] grid coordinates
+    peak = network = None
+    if peak_cells is not None:
+        peak = sample(peak_cells[:, None].float(), grid_p, mode="nearest", padding="border")[..., 0]
+    if network_cells is not None:
+        network = sample(network_cells.float(), grid_p, padding="border")
+    return peak, network

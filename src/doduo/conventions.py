@@ -111,6 +111,13 @@ def outside_image(points, size):
     return (x < -0.5) | (x > w - 0.5) | (y < -0.5) | (y > h - 0.5)
 
 
+def nearest_pixel(points: torch.Tensor, size) -> torch.Tensor:
+    """The pixel centre nearest each (x, y) of ``points [..., 2]`` in an image of ``size = (H, W)``
+    (rounded half to even as ``sample(..., mode="nearest")``, clamped into the image)."""
+    h, w = size[0], size[1]
+    return torch.stack([points[..., 0].round().clamp(0, w - 1), points[..., 1].round().clamp(0, h - 1)], -1)
+
+
 def grid_points(height: int, width: int, n: int) -> np.ndarray:
     """An n x n grid of query points ``[n*n, 2]`` (x, y): the centres of an n x n tiling of the image
     (in pixel coordinates, pixel centres at integers; the one grid of the package)."""

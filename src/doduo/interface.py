@@ -21,9 +21,11 @@ import torch.nn.functional as F
 from torch import nn
 
 from .checks import check_device, check_finite, check_frame_size, points_tensor, single_pair
-from .confidence import Calibration, Grey, dense_cues, generic_calibration, normalised_grey
-from .conventions import sample
+from .confidence import Calibration, Grey, dense_cues, generic_calibration, normalised_grey, pixel_cues
+from .conventions import nearest_pixel, sample
 from .io import ImageLike, to_batch, to_pair
+from .lookahead import Remembered
+from .refine import Refiner, refine_result
 from .results import FlowResult, MatchResult, sample_judgement
 
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
@@ -106,11 +108,14 @@ class CorrespondenceModel(nn.Module):
         self.max_pixels = int(max_pixels) if max_pixels else None
         self.device = torch.device("cpu")
         self.calibration: Optional[Calibration] = None  # None: the generic one (see confidence_calibration)
+        self.refiner: Optional[Refiner] = None  # the refinement stage (doduo.refine.add_refinement), None: none
+        self.refine_max_side: Optional[int] = None  # bound on the refinement's longer side (None: the input's)
         self.train(False)  # an inference model: eval mode until a caller asks otherwise
 
     def extra_repr(self) -> str:
+        stage = "" if self.refiner is None else f", refiner={self.refiner}, refine_max_side={self.refine_max_side}"
         return (f"name={self.name!r}, multiple={self.multiple}, resolution={self.resolution}, max_side={self.max_side}, "
-                f"max_pixels={self.max_pixels}, device={self.device}")
+                f"max_pixels={self.max_pixels}, device={self.device}{stage}")
 
     # ----------------------------------------------------------------- to implement
     def predict_batch(self, src: torch.Tensor, dst: torch.Tensor, with_mask: bool = False) -> FlowResult:
@@ -118,9 +123,26 @@ class CorrespondenceModel(nn.Module):
         raise NotImplementedError(f"{type(self).__name__} must implement predict_batch(src, dst, with_mask)")
 
     # ----------------------------------------------------------------- policy
+    # Two resolutions, one policy: the refinement stage (when set) runs at refine_size (the input size unless
+    # refine_max_side bounds it); the network runs at working_size, its own policy applied to that size.
+    def refine_size(self, h: int, w: int) -> Optional[tuple[int, int]]:
+        """The (H, W) the refinement stage runs at for an (h, w) input (None without a stage): the input size,
+        or its longer side bounded by ``refine_max_side`` (e.g. a tracker's working side), aspect kept."""
+        if self.refiner is None:
+            return None
+        bound = self.refine_max_side
+        if bound is None or max(h, w) <= bound:
+            return (h, w)
+        scale = bound / max(h, w)
+        return (max(1, int(round(h * scale))), max(1, int(round(w * scale))))
+
+    def _stage_size(self, h: int, w: int) -> tuple[int, int]:
+        """The size the network's flow is handed on at: :meth:`refine_size`, or the input size without a stage."""
+        return self.refine_size(h, w) or (h, w)
+
     def working_size(self, h: int, w: int) -> tuple[int, int]:
         """The (H, W) the network runs at for an input of size (h, w)."""
-        return self._working_size(h, w, self.max_pixels)
+        return self._working_size(*self._stage_size(h, w), self.max_pixels)
 
     def _working_size(self, h: int, w: int, budget: Optional[int]) -> tuple[int, int]:
         if self.resolution is not None:
@@ -144,10 +166,14 @@ class CorrespondenceModel(nn.Module):
     def describe_sizes(self, h: int, w: int) -> str:
         """Where the model runs for an (h, w) input, in words (status lines): ``"network at WxH"``."""
         nh, nw = self.working_size(h, w)
-        return f"network at {nw}x{nh}"
+        if self.refiner is None:
+            return f"network at {nw}x{nh}"
+        rh, rw = self.refine_size(h, w)
+        return f"network at {nw}x{nh}, refinement at {rw}x{rh}"
 
     def budget_notice(self, h: int, w: int) -> Optional[str]:
         """A one-line notice when the pixel budget downscales an (h, w) input, else None."""
+        h, w = self._stage_size(h, w)
         size = self._working_size(h, w, self.max_pixels)
         if size == self._working_size(h, w, None):
             return None
@@ -196,13 +222,31 @@ class CorrespondenceModel(nn.Module):
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""
         a, b = to_pair(src, dst)
+        hw = tuple(a.shape[-2:])
+        a, b = self._to_stage(a, hw), self._to_stage(b, hw)
+        return self._staged(self._network_predict(a, b, with_mask), a, b, hw)
+
+    def _network_predict(self, a: torch.Tensor, b: torch.Tensor, with_mask: bool = False) -> FlowResult:
+        """The network's result for ``a``, ``b`` [B, 3, H, W] (given at the stage size), in their pixels: the
+        working size planned, :meth:`predict_batch` run there, the result mapped back."""
         h, w = a.shape[-2:]
         size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
         res = self._rescale(self.predict_batch(a, b, with_mask=with_mask), (h, w), size)
         res.flow = check_finite(res.flow.float(), f"{self.name}'s flow")
-        res.working_size = res.working_size or size  # a wrapper's result keeps its network's
+        res.working_size = size
         return res
+
+    def _to_stage(self, x: torch.Tensor, hw: tuple[int, int]) -> torch.Tensor:
+        """``x`` [B, 3, *hw] at the stage size (:meth:`_stage_size`), on this model's device."""
+        return self._resize(x, self._stage_size(*hw)).to(self.device)
+
+    def _staged(self, res: FlowResult, a: torch.Tensor, b: torch.Tensor, hw: tuple[int, int]) -> FlowResult:
+        """A network result of ``a`` -> ``b`` (stage-size images) through the refinement stage, when there is
+        one, then mapped to input size ``hw``."""
+        if self.refiner is not None:
+            res = refine_result(self.refiner, res, a, b)
+        return self._rescale(res, hw, tuple(a.shape[-2:]))
 
     def _rescale(self, res: FlowResult, hw: tuple[int, int], size: tuple[int, int]) -> FlowResult:
         """Map a result computed at working ``size`` back to input size ``hw`` (flow in input pixels)."""
@@ -233,10 +277,26 @@ class CorrespondenceModel(nn.Module):
         return self._cues(fwd, bwd, normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device)))
 
     @staticmethod
-    def _cues(res: FlowResult, other: FlowResult, src: Grey, dst: Grey) -> dict[str, torch.Tensor]:
-        """:meth:`confidence_cues` of ``res`` from the grey levels of its source and target."""
+    def _cues(res: FlowResult, other: FlowResult, src: Grey, dst: Grey,
+              pixels: Optional[torch.Tensor] = None) -> dict[str, torch.Tensor]:
+        """:meth:`confidence_cues` of ``res`` from the grey levels of its source and target: at every pixel
+        (each ``[B, H, W]``), or only at the pixel centres ``pixels`` [B, N, 2] (each ``[B, N]``, the same values)."""
         refined = res.refine_size is not None and res.coarse_flow is not None
-        return dense_cues(src, dst, res.flow, other.flow, res.peak_probability, res.coarse_flow if refined else None, res.stride)
+        grid = (res.peak_probability, res.coarse_flow if refined else None, res.stride)
+        if pixels is None:
+            return dense_cues(src, dst, res.flow, other.flow, *grid)
+        return pixel_cues(src, dst, res.flow, other.flow, pixels, *grid)
+
+    def _judged_match(self, res: FlowResult, other: FlowResult, src: Grey, dst: Grey, p: torch.Tensor) -> MatchResult:
+        """The matches of points ``p`` [N, 2] in an unjudged input-size result ``res`` of one pair (``other``: its
+        backward result), judged at each point's nearest pixel only: what :meth:`_judge` then :meth:`_match_from`
+        give, without judging every pixel (tracking asks for a few points of a large frame)."""
+        flow = res.flow[:1]
+        dev = flow.device
+        f = sample(flow, p[None].to(dev), mode="bilinear", padding="border")[0].cpu()  # [N, 2]
+        cues = self._cues(res, other, src, dst, nearest_pixel(p, flow.shape[-2:])[None].to(dev))  # each [1, N]
+        cal = self.confidence_calibration
+        return MatchResult(points=p + f, confidence=cal.confidence(cues)[0].clamp(0, 1).cpu(), visible=cal.visible(cues)[0].cpu())
 
     def _judge(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor,
                both: bool = True) -> tuple[FlowResult, FlowResult]:
@@ -261,9 +321,16 @@ class CorrespondenceModel(nn.Module):
         return self._judge(*self._predict_bidirectional(a, b), a, b)
 
     def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
-        """Both directions of input-size batches ``a``, ``b`` [B, 3, H, W], without the confidence
-        (the default runs :meth:`_predict` both ways; models override it with a shared pass)."""
-        return self._predict(a, b), self._predict(b, a)
+        """Both directions of input-size batches ``a``, ``b`` [B, 3, H, W], through the stage, without the confidence."""
+        hw = tuple(a.shape[-2:])
+        a, b = self._to_stage(a, hw), self._to_stage(b, hw)
+        fwd, bwd = self._network_bidirectional(a, b)
+        return self._staged(fwd, a, b, hw), self._staged(bwd, b, a, hw)
+
+    def _network_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """The network's both directions of stage-size ``a``, ``b`` (the default runs :meth:`_network_predict`
+        both ways; models override it with a shared pass)."""
+        return self._network_predict(a, b), self._network_predict(b, a)
 
     @torch.no_grad()
     def predict_frames_bidirectional(self, query: ImageLike, frames: Iterable[ImageLike]) -> Iterator[tuple[FlowResult, FlowResult]]:
@@ -273,20 +340,28 @@ class CorrespondenceModel(nn.Module):
         each with its confidence.
         """
         q = single_pair(to_batch(query), "predict_frames_bidirectional")
-        seen: list[torch.Tensor] = []
+        seen = self._checked_frames(frames, q, "predict_frames_bidirectional")
+        for fwd, bwd in self._predict_frames_bidirectional(q, iter(seen)):
+            yield self._judge(fwd, bwd, q, seen.pop())
 
-        def remember(it: Iterable[ImageLike]) -> Iterator[torch.Tensor]:
-            for f in it:
-                seen.append(check_frame_size(single_pair(to_batch(f), "predict_frames_bidirectional"), q.shape[-2:]))
-                yield seen[-1]
-
-        for fwd, bwd in self._predict_frames_bidirectional(q, remember(frames)):
-            yield self._judge(fwd, bwd, q, seen.pop(0))
+    @staticmethod
+    def _checked_frames(frames: Iterable[ImageLike], q: torch.Tensor, what: str) -> Remembered[torch.Tensor]:
+        """``frames`` as checked single-image batches of query ``q``'s size, remembered until their result comes."""
+        return Remembered(frames, lambda f: check_frame_size(single_pair(to_batch(f), what), q.shape[-2:]))
 
     def _predict_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
-        """Both directions of query ``q`` [1, 3, H, W] with each checked frame, without the confidence."""
+        """Both directions of query ``q`` [1, 3, H, W] with each checked frame, through the stage, without the confidence."""
+        hw = tuple(q.shape[-2:])
+        q = self._to_stage(q, hw)
+        staged = Remembered(frames, lambda f: self._to_stage(check_frame_size(f, hw), hw))
+        for fwd, bwd in self._network_frames_bidirectional(q, iter(staged)):
+            frame = staged.pop()
+            yield self._staged(fwd, q, frame, hw), self._staged(bwd, frame, q, hw)
+
+    def _network_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+        """The network's both directions of stage-size query ``q`` with each frame (models reuse the query's work)."""
         for frame in frames:
-            yield self._predict_bidirectional(q, frame)
+            yield self._network_bidirectional(q, frame)
 
     @torch.no_grad()
     def match(self, src: ImageLike, dst: ImageLike, points) -> MatchResult:
@@ -310,18 +385,16 @@ class CorrespondenceModel(nn.Module):
         predictions matched back into ``query`` (the forward-backward check).
 
         The default takes the forward matches from :meth:`match_frames` (which may read frames ahead)
-        and runs :meth:`match` back per frame; Doduo overrides it with one network pass per pair.
+        and runs :meth:`match` back per frame; Doduo overrides it with one network pass per pair. A model
+        with a refinement stage takes both from its frames path (:meth:`_judged_frames`).
         """
-        pending: list = []
-
-        def remember(it: Iterable[ImageLike]) -> Iterator[ImageLike]:
-            for f in it:
-                pending.append(f)
-                yield f
-
+        if self.refiner is not None:
+            yield from self._judged_frames(query, frames, points)
+            return
+        seen = Remembered(frames)
         own = type(self).match is CorrespondenceModel.match  # else a subclass's own match answers
-        for fwd in self.match_frames(query, remember(frames), points):
-            frame = pending.pop(0)
+        for fwd in self.match_frames(query, iter(seen), points):
+            frame = seen.pop()
             if own:  # the predictions may lie outside the frame: matched back without the bounds check
                 back_src, back_dst = to_pair(frame, query)
                 yield fwd, self._match_pair(single_pair(back_src), single_pair(back_dst), fwd.points)
@@ -329,9 +402,32 @@ class CorrespondenceModel(nn.Module):
                 yield fwd, self.match(frame, query, fwd.points)
 
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
-        """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work)."""
+        """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work;
+        a refinement stage's frames path gives the backward flow, a cue of the confidence, in the same pass)."""
+        if self.refiner is not None:
+            yield from (there for there, _ in self._judged_frames(query, frames, points))
+            return
         for frame in frames:
             yield self.match(query, frame, points)
+
+    @torch.no_grad()
+    def _judged_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[tuple[MatchResult, MatchResult]]:
+        """``(forward, backward)`` matches per frame from the frames path (Doduo: the query encoded once, one
+        pass per frame for both directions), each judged at its nearest pixel only.
+
+        The same matches as :meth:`predict_frames_bidirectional` then :meth:`match_from`: forward at the
+        points, backward at the forward predictions, clamped to the border.
+        """
+        q = single_pair(to_batch(query), "match_frames_with_backward")
+        p = points_tensor(points, q.shape[-2:])
+        seen = self._checked_frames(frames, q, "match_frames_with_backward")
+        grey_q = None
+        for fwd, bwd in self._predict_frames_bidirectional(q, iter(seen)):
+            if grey_q is None:  # the query's grey levels, once
+                grey_q = normalised_grey(q.to(fwd.flow.device))
+            grey_f = normalised_grey(seen.pop().to(fwd.flow.device))
+            there = self._judged_match(fwd, bwd, grey_q, grey_f, p)
+            yield there, self._judged_match(bwd, fwd, grey_f, grey_q, there.points)
 
     @torch.no_grad()
     def match_from(self, result: FlowResult, points) -> MatchResult:

@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Union
 
+import cv2
 import numpy as np
 import torch
 from PIL import Image, ImageOps, UnidentifiedImageError
@@ -195,3 +196,9 @@ def read_flo(path: Union[str, os.PathLike]) -> np.ndarray:
         w, h = np.fromfile(f, np.int32, 2)
         data = np.fromfile(f, np.float32, 2 * w * h)
     return data.reshape(h, w, 2)
+
+
+def to_gray_u8(batch: torch.Tensor) -> list[np.ndarray]:
+    """[B, 3, H, W] float in [0, 1] -> B grayscale uint8 [H, W] arrays (OpenCV's RGB -> grey weights)."""
+    rgb = (batch.detach().clamp(0, 1) * 255.0).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 3]
+    return [cv2.cvtColor(np.ascontiguousarray(im), cv2.COLOR_RGB2GRAY) for im in rgb]

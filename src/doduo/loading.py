@@ -6,7 +6,7 @@ from typing import Optional
 
 from .confidence import shipped_calibration
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
-from .refine import RefinedModel, make_refiner
+from .refine import add_refinement, make_refiner
 from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
 
 _NAME_DEFAULT = object()  # ``refine`` not given: the registered name's default
@@ -34,7 +34,7 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
 
         model = model_from_file(name_or_path, device=device, **options)
     if refiner is not None:
-        model = RefinedModel(model, refiner)
+        add_refinement(model, refine)
     if registered:  # the confidence's calibration fitted for this model (weights files: the generic one)
         model.calibration = shipped_calibration(model.name)
     return model

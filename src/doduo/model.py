@@ -12,7 +12,7 @@ from typing import Iterable, Iterator, Optional, Sequence
 
 import torch
 
-from .conventions import full_to_low_coords, low_to_full_coords, sample
+from .conventions import full_to_low_coords, low_to_full_coords, nearest_pixel, sample
 from .confidence import Grey, normalised_grey, point_cues
 from .checks import check_finite, check_frame_size, points_tensor, single_pair
 from .interface import CorrespondenceModel
@@ -104,8 +104,8 @@ class DoduoModel(CorrespondenceModel):
         return FlowResult(flow=flow, coarse_flow=out.flow_cells.float() * STRIDE, peak_probability=out.prob_max.float(),
                           candidate_mask=mask, stride=(STRIDE, STRIDE), matching=out.matching)
 
-    def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
-        """Forward (a->b) and backward (b->a) results from one batched call, in input pixels.
+    def _network_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
+        """Forward (a->b) and backward (b->a) results from one batched call, in the pixels of ``a``, ``b``.
 
         Each result carries its sparse ``matching`` (candidate sets and probabilities on the grid).
         """
@@ -123,11 +123,11 @@ class DoduoModel(CorrespondenceModel):
             r.working_size = size
         return results
 
-    def _predict_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
+    def _network_frames_bidirectional(self, q: torch.Tensor, frames: Iterator[torch.Tensor]) -> Iterator[tuple[FlowResult, FlowResult]]:
         """Both directions of query ``q`` [1, 3, H, W] with each frame; the query is encoded once and the
         frames run ``frame_batch`` at a time (frames are read that far ahead).
 
-        Equal (to float rounding) to :meth:`_predict_bidirectional` per frame.
+        Equal (to float rounding) to :meth:`_network_bidirectional` per frame.
         """
         h, w = q.shape[-2:]
         size = self.plan(h, w)
@@ -171,8 +171,11 @@ class DoduoModel(CorrespondenceModel):
         """Sparse path of :meth:`match`: the flow at the query points from the 1/8 flow, no full-resolution flow.
 
         Exactly equals sampling :meth:`flow` at integer pixels (bilinear x8 upsampling with
-        ``align_corners=False`` is bilinear sampling of the coarse flow with border clamping).
+        ``align_corners=False`` is bilinear sampling of the coarse flow with border clamping). With a
+        refinement stage: the refined dense flow's (the generic path).
         """
+        if self.refiner is not None:
+            return super()._match_pair(a, b, p)
         return next(self._match_iter(a, iter([b]), p))
 
     def _match_from(self, result: FlowResult, p: torch.Tensor) -> MatchResult:
@@ -199,6 +202,9 @@ class DoduoModel(CorrespondenceModel):
         The query image's CNN features and semantic tokens are computed once; target frames run
         in batches of ``frame_batch``. Yields one :class:`MatchResult` per frame, in order.
         """
+        if self.refiner is not None:  # the refined dense flow's matches (the generic path)
+            yield from super().match_frames(query, frames, points)
+            return
         q = single_pair(to_batch(query), "match_frames")
         p = points_tensor(points, q.shape[-2:])
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames") for f in frames), p)
@@ -214,6 +220,9 @@ class DoduoModel(CorrespondenceModel):
         come from one transformer pass (it is symmetric in its two inputs), where the separate
         backward :meth:`match` would encode both images again and rerun the transformer.
         """
+        if self.refiner is not None:  # the refined dense flow's matches (the generic path)
+            yield from super().match_frames_with_backward(query, frames, points)
+            return
         q = single_pair(to_batch(query), "match_frames_with_backward")
         p = points_tensor(points, q.shape[-2:])
         yield from self._match_iter(q, (single_pair(to_batch(f), "match_frames_with_backward") for f in frames), p,
@@ -221,15 +230,15 @@ class DoduoModel(CorrespondenceModel):
 
     @property
     def matches_from_coarse_flow(self) -> bool:
-        """The sparse path samples the 1/8 flow, unless a learned upsampler makes the dense flow differ from it
-        (then it needs the full-resolution flow)."""
-        return self.net.upsampler is None
+        """The sparse path samples the 1/8 flow, unless a learned upsampler or a refinement stage makes the
+        dense flow differ from it (then it needs the dense flow)."""
+        return self.net.upsampler is None and self.refiner is None
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         """Matches of ``p`` [N, 2] of query ``q01`` [1, 3, H, W] in each frame: one pass per frame for both
         directions (the backward flow is a cue of the confidence); with ``backward``, ``(forward, backward)``."""
         h, w = q01.shape[-2:]
-        up = not self.matches_from_coarse_flow  # a learned upsampler: sample the full flow
+        up = self.net.upsampler is not None  # a learned upsampler: sample the full flow
         size = self.plan(h, w)
         qs = self._encode(self._resize(q01, size).to(self.device))
         pw = self._points_to_work(p, (h, w), size).to(self.device)
@@ -245,12 +254,9 @@ class DoduoModel(CorrespondenceModel):
             return MatchResult(points=points.cpu(), confidence=cal.confidence(cues).clamp(0, 1).cpu(),
                                visible=cal.visible(cues).cpu())
 
-        def nearest_pixel(x: torch.Tensor) -> torch.Tensor:  # [n, N, 2] -> the pixel centres nearest, in the image
-            return torch.stack([x[..., 0].round().clamp(0, w - 1), x[..., 1].round().clamp(0, h - 1)], -1)
-
         def cues_at(src: Grey, dst: Grey, there: NetOutput, back: NetOutput, pts: torch.Tensor) -> dict:
             """Cues at the pixels nearest ``pts`` [n, N, 2] (a point's confidence is its pixel's, as the dense one)."""
-            px = nearest_pixel(pts)
+            px = nearest_pixel(pts, (h, w))
             f, peak = self._sparse(there, to_work(px))
             f = f * scale
             b = self._sparse(back, to_work(px + f))[0] * scale

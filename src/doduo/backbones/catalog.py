@@ -120,11 +120,11 @@ def build_backbone(
         MissingWeightsError: pretrained weights are not available; the message says what to provide.
     """
     spec = get_backbone_spec(name)
+    if pretrained and weights is None and isinstance(spec.weights, ImgFocusWeights):
+        return load_dinov2_vits14(cache)  # builds its own (one ViT built, not two)
     model = spec.build()
     if not pretrained:
         return model.freeze()
-    if weights is None and isinstance(spec.weights, ImgFocusWeights):
-        return load_dinov2_vits14(cache)
     if weights is None:
         weights = spec.locate(cache)
         if weights is None:

@@ -2,8 +2,7 @@
 
 Both run on grayscale uint8 frames at the input resolution (no resizing: ``multiple=1``) and
 return ``target = source + flow`` in pixels, the doduo convention (OpenCV's ``prev -> next`` flow
-is exactly that). They have no matching confidence: :meth:`CorrespondenceModel.match` reports 1.
-They are ``torch.nn.Module`` s without parameters and answer the whole interface through its
+is exactly that). Their confidence is the generic calibration's (:mod:`doduo.confidence`). They are ``torch.nn.Module`` s without parameters and answer the whole interface through its
 generic defaults (dense flow sampled at the query points, ``predict_bidirectional`` = two passes).
 """
 from __future__ import annotations
@@ -13,18 +12,10 @@ import numpy as np
 import torch
 
 from ..interface import CorrespondenceModel
+from ..io import to_gray_u8
+from ..refine import DIS_PRESETS
 from ..results import FlowResult
 from ..registry import register_model
-
-
-DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
-               "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
-
-
-def to_gray_u8(batch: torch.Tensor) -> list[np.ndarray]:
-    """[B, 3, H, W] float in [0, 1] -> B grayscale uint8 [H, W] arrays."""
-    rgb = (batch.detach().clamp(0, 1) * 255.0).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()  # [B, H, W, 3]
-    return [cv2.cvtColor(np.ascontiguousarray(im), cv2.COLOR_RGB2GRAY) for im in rgb]
 
 
 class _OpenCVFlow(CorrespondenceModel):

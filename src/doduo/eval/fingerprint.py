@@ -2,13 +2,14 @@
 
 A resume record names its model and data file by path; a different checkpoint or data file put
 at the same path must not be merged with the results of the old one. These digests go into the
-record's config (:mod:`doduo.eval.resume`), so a changed file starts the run afresh.
+record's config (:mod:`doduo.eval.resume`), so a changed file starts the run afresh; every benchmark
+report names its weights and data by them too (:mod:`doduo.eval.record`).
 """
 from __future__ import annotations
 
 import hashlib
 import os
-from typing import Mapping, Union
+from typing import Mapping, Sequence, Union
 
 import numpy as np
 import torch
@@ -31,13 +32,12 @@ def _update_tensor(h: "hashlib._Hash", name: str, t: torch.Tensor) -> None:
 def model_sha256(model: object) -> str:
     """SHA-256 of a model's class and weights (its ``net``'s state dict; weightless models: the class alone).
 
-    A refined model (:class:`doduo.refine.RefinedModel`) hashes its refiner's settings and its base model;
-    a set working size (``max_side``, ``resolution``) and a coarse prior grid (``prior_stride``) are hashed too.
+    A refinement stage's settings (``refiner``, ``refine_max_side``), a set working size (``max_side``,
+    ``resolution``) and a coarse prior grid (``prior_stride``) are hashed too.
     """
     h = hashlib.sha256(f"{type(model).__module__}.{type(model).__qualname__}".encode())
-    base = getattr(model, "base", None)
-    if base is not None:
-        h.update(f"|{getattr(model, 'refiner', None)!r}|{model_sha256(base)}".encode())
+    if getattr(model, "refiner", None) is not None:
+        h.update(f"|refiner={model.refiner!r}|refine_max_side={model.refine_max_side}".encode())
     net = getattr(model, "net", None)
     if isinstance(net, torch.nn.Module):
         for name, t in net.state_dict().items():
@@ -51,13 +51,26 @@ def model_sha256(model: object) -> str:
     return h.hexdigest()
 
 
+def _update_array(h: "hashlib._Hash", key: str, value: object) -> None:
+    a = np.ascontiguousarray(np.asarray(value))
+    h.update(f"{key}|{a.dtype}|{a.shape}|".encode())
+    h.update(a.tobytes())
+
+
 def data_sha256(data: Mapping[str, Mapping[str, object]]) -> str:
     """SHA-256 of an in-memory TAP-Vid dataset ``{name: {'video', 'points', 'occluded'}}``."""
     h = hashlib.sha256()
     for name, entry in data.items():
         h.update(f"{name}|".encode())
         for key in ("video", "points", "occluded"):
-            a = np.ascontiguousarray(np.asarray(entry[key]))
-            h.update(f"{key}|{a.dtype}|{a.shape}|".encode())
-            h.update(a.tobytes())
+            _update_array(h, key, entry[key])
+    return h.hexdigest()
+
+
+def arrays_sha256(arrays: Sequence[object]) -> str:
+    """SHA-256 of a sequence of arrays (dtype, shape and bytes of each, in order): other in-memory benchmark
+    data, e.g. a stereo pair and its disparity, or every image and truth of a generated set."""
+    h = hashlib.sha256()
+    for i, a in enumerate(arrays):
+        _update_array(h, str(i), a)
     return h.hexdigest()

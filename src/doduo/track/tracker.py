@@ -19,6 +19,7 @@ import torch
 from tqdm.auto import tqdm
 
 from ..interface import CorrespondenceModel, GrowingSide
+from ..lookahead import Remembered
 from .protocol import FB_THRESHOLD, check_rule, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
 
@@ -30,16 +31,19 @@ def working_side(model: CorrespondenceModel, max_side: Optional[int]):
     """Run ``model`` with its working resolution's longer side bounded by ``max_side`` (None or 0 = as is).
 
     The model resizes the frames and reports matches in the input's pixels, so tracks stay in video
-    pixels. A model with a fixed ``resolution`` keeps it; a tighter ``max_side`` of its own wins.
+    pixels. The bound applies to the network (a model with a fixed ``resolution`` keeps it; a tighter
+    ``max_side`` of its own wins) and to a refinement stage (``refine_max_side``).
     """
-    old = model.max_side
+    old, old_refine = model.max_side, model.refine_max_side
     if max_side and model.resolution is None:
         own = None if old is None or isinstance(old, GrowingSide) else int(old)  # a growing bound yields to the tracker's
         model.max_side = int(max_side) if own is None else min(own, int(max_side))
+    if max_side and model.refiner is not None:
+        model.refine_max_side = int(max_side) if old_refine is None else min(int(old_refine), int(max_side))
     try:
         yield model
     finally:
-        model.max_side = old
+        model.max_side, model.refine_max_side = old, old_refine
 
 
 @dataclass
@@ -116,7 +120,6 @@ def _track_video(model, video, query_frame, points, fb_threshold, max_frames, pr
     results: dict[int, tuple] = {}
     waiting: dict[int, tuple] = {}  # results whose predecessors are not done yet (keeps on_frame in order)
     order = {"next": 0}
-    pending: list = []
 
     def deliver(i: int, frame: np.ndarray, p: np.ndarray, c: np.ndarray, e: np.ndarray, v: np.ndarray) -> None:
         results[i] = (p, c, e, v)
@@ -129,16 +132,17 @@ def _track_video(model, video, query_frame, points, fb_threshold, max_frames, pr
             bar.update(1)
             order["next"] += 1
 
-    def others() -> Iterator[np.ndarray]:
+    def others() -> Iterator[tuple[int, np.ndarray]]:
         for i, frame in enumerate(iter_frames(video, max_frames)):
             if i == query_frame:
                 deliver(i, frame, points, np.ones(len(points)), np.zeros(len(points)), np.ones(len(points), bool))
                 continue
-            pending.append((i, frame))
-            yield frame
+            yield i, frame
 
-    for m in match_with_backward(model, query, others(), points.astype(np.float32), backward=thr is not None):
-        i, frame = pending.pop(0)
+    seen = Remembered(others())
+    frames = (frame for _, frame in seen)
+    for m in match_with_backward(model, query, frames, points.astype(np.float32), backward=thr is not None):
+        i, frame = seen.pop()
         deliver(i, frame, m.points, m.confidence, m.fb_error, m.visible)
     bar.close()
     idx = sorted(results)
