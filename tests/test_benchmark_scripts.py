@@ -1,5 +1,7 @@
-"""Every benchmark script that the default model feeds runs, at a tiny size: a change of the default
-(e.g. its refinement stage) cannot break one silently."""
+"""Every benchmark script under benchmarks/ runs, at a tiny size, or is listed in EXEMPT with the reason: a change
+of the default (e.g. its refinement stage) or of a library function a script calls cannot break one silently.
+
+``test_every_script_is_run_or_exempt`` fails when a script with a main is added without a test here."""
 from __future__ import annotations
 
 import json
@@ -11,7 +13,44 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
+OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
+VTEST = OPENCV_DATA / "vtest.avi"
+ALOE = OPENCV_DATA / "aloeL.jpg"
+BUNDLED = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
+
+# scripts run by a test of this file (or another one, named)
+RUN = {
+    "benchmarks/ablations.py": "test_ablations_scores_the_init_row (and tests/test_ablations_runner.py)",
+    "benchmarks/candidate_recall/candidate_recall.py": "test_candidate_recall_runs",
+    "benchmarks/confidence/calibrate.py": "test_confidence_calibrate_and_evaluate_run",
+    "benchmarks/confidence/evaluate.py": "test_confidence_calibrate_and_evaluate_run",
+    "benchmarks/heldout/aloe.py": "test_aloe_runs",
+    "benchmarks/heldout/aloe_before_after.py": "test_aloe_before_after_runs",
+    "benchmarks/manipulation/make_table.py": "test_manipulation_make_table_merges_the_committed_reports",
+    "benchmarks/network_size/before_after.py": "test_network_size_before_after_quick",
+    "benchmarks/network_size/plot_curve.py": "test_plots_of_committed_results",
+    "benchmarks/network_size/table.py": "test_network_size_table_of_committed_results",
+    "benchmarks/performance/bench_large.py": "test_bench_large_and_refine_run",
+    "benchmarks/performance/int8_check.py": "test_int8_check_runs",
+    "benchmarks/performance/bench_refine.py": "test_bench_large_and_refine_run",
+    "benchmarks/performance/bench_speed.py": "test_bench_speed_runs_and_reports_ratios",
+    "benchmarks/refinement/select_refinement.py": "test_select_refinement_runs",
+    "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
+    "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
+}
+# scripts not run here, and why
+EXEMPT = {
+    "benchmarks/performance/ab_compare.py": "checks a git revision out into a temporary worktree (changes the "
+                                            "repository's worktree list) and times it against the working tree",
+    "benchmarks/performance/compile_check.py": "torch.compile (inductor) needs a C++ toolchain and minutes of compilation",
+    "benchmarks/network_size/select_network_size.py": "the selection rule's fixed sets (up to 1080x1920) and candidates: "
+                                                      "hours, no smaller run is this script's",
+    "benchmarks/performance/bench_inference.py": "minutes whatever --sizes: its fixed parts (the 2048^3 fp32 and bf16 "
+                                                 "matmul peaks, 32 frames at 256x256, the candidate sensitivity) have no "
+                                                 "tiny size",
+    "benchmarks/training/bench_amp.py": "no main: a one-off measurement that trains the default config on its videos",
+    "benchmarks/performance/dense_reference.py": "no main: a module of bench_speed.py (run by its test, 'authors')",
+}
 
 
 def run(script: str, *args: str, timeout: int = 600) -> subprocess.CompletedProcess:
@@ -19,6 +58,20 @@ def run(script: str, *args: str, timeout: int = 600) -> subprocess.CompletedProc
                          timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert out.returncode == 0, out.stderr[-3000:]
     return out
+
+
+def _has_main(path: Path) -> bool:
+    return "__main__" in path.read_text()
+
+
+def test_every_script_is_run_or_exempt():
+    scripts = {str(p.relative_to(ROOT)) for p in (ROOT / "benchmarks").rglob("*.py")
+               if p.parent.name != "ablations" or p.name == "ablations.py"}  # benchmarks/ablations/: ablations.py's parts
+    assert not set(RUN) & set(EXEMPT)
+    missing = sorted(s for s in scripts if s not in RUN and s not in EXEMPT)
+    assert not missing, f"add a tiny run of {missing} to this file, or an EXEMPT entry saying why not"
+    assert all(_has_main(ROOT / s) for s in RUN) and set(RUN) | set(EXEMPT) <= scripts
+    assert all(not _has_main(ROOT / s) for s, why in EXEMPT.items() if why.startswith("no main"))
 
 
 def test_bench_speed_runs_and_reports_ratios(tmp_path):
@@ -70,3 +123,101 @@ def test_confidence_scores_are_what_they_say():
     assert r["visible_accuracy"] == 1.0 and r["occluded_recall"] == 1.0
     assert r["balanced_accuracy_call"] == 1.0 and r["balanced_accuracy_fb_call"] == 0.5  # all called visible: half
     assert r["brier"] == pytest.approx(np.mean((conf - np.array([1, 1, 0, 0, 0, 0])) ** 2))
+
+
+def test_manipulation_make_table_merges_the_committed_reports(tmp_path):
+    d = ROOT / "benchmarks" / "manipulation"
+    run("benchmarks/manipulation/make_table.py", str(d / "manipulation.json"), str(d / "manipulation_doduo.json"),
+        "--out", str(tmp_path / "t.md"))
+    table = (tmp_path / "t.md").read_text()
+    doduo = json.loads((d / "manipulation_doduo.json").read_text())["results"]
+    assert "| oracle |" in table and "| doduo |" in table and len(doduo) == 1
+
+
+def test_network_size_table_of_committed_results():
+    out = run("benchmarks/network_size/table.py")
+    assert out.stdout.count("\n| ") >= 4 and "before" in out.stdout and "after" in out.stdout
+
+
+def test_plots_of_committed_results(tmp_path):
+    run("benchmarks/network_size/plot_curve.py", str(ROOT / "benchmarks/network_size/selection.json"), str(tmp_path / "n.png"))
+    run("benchmarks/training/plot_curve.py", str(ROOT / "benchmarks/training/default_mixed_c/validation.json"),
+        "-o", str(tmp_path / "t.png"))
+    for name in ("n.png", "t.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (tmp_path / name).stat().st_size > 10_000
+
+
+def test_bench_large_and_refine_run():
+    out = run("benchmarks/performance/bench_large.py", "64", "64")
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    assert r["size"] == "64x64" and not r["bf16"] and r["seconds"] > 0 and r["peak_rss_mb"] > 100
+    out = run("benchmarks/performance/bench_refine.py", "--sizes", "64x64", "--repeat", "1")
+    assert "64x64: network " in out.stdout and "DIS refinement" in out.stdout
+
+
+def test_int8_check_runs():
+    out = run("benchmarks/performance/int8_check.py", "--threads", "1", "--rounds", "1", "--size", "64", "96")
+    assert "float32" in out.stdout and "int8" in out.stdout and "candidate sets:" in out.stdout
+
+
+def test_candidate_recall_runs(tmp_path):
+    run("benchmarks/candidate_recall/candidate_recall.py", "--pairs", "1", "--ratios", "0.1", "--json", str(tmp_path / "r.json"))
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["pairs"] == 1 and r["backbone"] == "dinov2_vits14"
+    recalls = [v["0.1"] for v in r["recall_within_1_cell"].values()]
+    assert recalls and all(0 < x <= 1 for x in recalls) and r["recall_within_1_cell"]["shift"]["0.1"] > 0.9
+
+
+def test_select_refinement_runs(tmp_path):
+    out = run("benchmarks/refinement/select_refinement.py", "--json", str(tmp_path / "r.json"), "--pairs", "2", "--size", "64", "96")
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["selected"] in r["candidates"] and f"selected: {r['selected']}" in out.stdout
+    assert all(c["score"] > 0 for c in r["candidates"].values())
+
+
+@pytest.mark.skipif(not ALOE.is_file(), reason="needs opencv-doc's aloeL.jpg / aloeR.jpg / aloeGT.png")
+def test_aloe_runs(tmp_path):
+    run("benchmarks/heldout/aloe.py", "--size", "64", "64", "--methods", "dis", "--json", str(tmp_path / "a.json"))
+    r = json.loads((tmp_path / "a.json").read_text())
+    assert r["size"] == [64, 64] and r["results"]["dis"]["working_size"] == [64, 64]
+    assert r["results"]["dis"]["n_points"] > 1_000_000 and 0 < r["results"]["dis"]["delta_avg"] < 1
+
+
+@pytest.mark.slow  # two loads of the default model
+@pytest.mark.skipif(not ALOE.is_file(), reason="needs opencv-doc's aloeL.jpg / aloeR.jpg / aloeGT.png")
+def test_aloe_before_after_runs():
+    out = run("benchmarks/heldout/aloe_before_after.py", "--size", "64", "64")
+    assert out.stdout.count("EPE") == 2 and "after (shipped)" in out.stdout
+
+
+@pytest.mark.slow  # the default model through the flow, articulation and manipulation benchmarks (tiny settings)
+def test_network_size_before_after_quick(tmp_path):
+    pytest.importorskip("doduo.sim", reason="mujoco is not installed (pip install mujoco; scripts/setup.sh does)")
+    from doduo.eval.castle import DEFAULT_ROOT
+
+    if not Path(DEFAULT_ROOT).is_dir():
+        pytest.skip("Debian visp-images-data not installed (the flow benchmarks' Castle-simu)")
+    run("benchmarks/network_size/before_after.py", "--quick", "--variants", "after", "--out", str(tmp_path))
+    flow = json.loads((tmp_path / "flow_after.json").read_text())
+    assert flow["quick"] and set(flow["result"]["models"]["doduo"]) >= {"castle", "motorcycle", "stress"}
+    art = json.loads((tmp_path / "articulation_after.json").read_text())["result"]["summaries"]["doduo"]
+    assert art["revolute"]["n"] + art.get("prismatic", {}).get("n", 0) == 2
+    man = json.loads((tmp_path / "manipulation_after.json").read_text())["result"]
+    assert man["results"]["doduo"]["peg"]["episodes"] == 1 and man["record"]["methods"] == ["doduo"]
+
+
+@pytest.mark.slow  # the quick flow benchmarks of the bundled weights, through `doduo eval flow`
+def test_ablations_scores_the_init_row(tmp_path):
+    from doduo.eval.castle import DEFAULT_ROOT
+
+    if not Path(DEFAULT_ROOT).is_dir():
+        pytest.skip("Debian visp-images-data not installed (the flow benchmarks' Castle-simu)")
+    run("benchmarks/ablations.py", "--rows", "init", "--init", str(BUNDLED), "--quick", "--runs", str(tmp_path / "runs"),
+        "--out", str(tmp_path / "out"))
+    row = json.loads((tmp_path / "out" / "results.json").read_text())["rows"]["init"]
+    assert row["trained_steps"] == 0 and row["benchmark_settings"]["quick"] is True
+    from doduo.eval.fingerprint import file_sha256
+
+    assert row["record"]["weights"][str(BUNDLED)]["sha256"] == file_sha256(BUNDLED)
+    assert all(v is not None for v in row["metrics"].values())
+    assert "| init: init weights, no training (reference) |" in (tmp_path / "out" / "table.md").read_text()

@@ -12,7 +12,7 @@ from PIL import Image
 from safetensors.torch import load_file
 from skimage import data
 
-import doduo.train.network as train_network
+import doduo.train.release as train_release
 from doduo.cli import build_parser, main
 from doduo.cli.common import method_options, model_options
 from doduo.models.doduo_net import DoduoNet
@@ -150,7 +150,7 @@ def test_bf16_on_a_model_without_it_is_one_line(tmp_path, pair, capsys):
 def test_train_release_writes_the_run_weights(video, tmp_path, monkeypatch, capsys):
     run = _train(video, tmp_path / "run", steps=2)  # a tiny run folder (config.yaml, last.pt)
     # the CLI builds the run's network from its config; the tiny test backbone is not a registered one
-    monkeypatch.setattr(train_network, "build_network", lambda cfg: (DoduoNet(TinyBackbone(), candidate_ratio=0.25), None))
+    monkeypatch.setattr(train_release, "build_network", lambda cfg: (DoduoNet(TinyBackbone(), candidate_ratio=0.25), None))
     out = tmp_path / "released.safetensors"
     assert main(["train", "release", str(run), "-o", str(out), "--steps-before", "10"]) == 0
     assert capsys.readouterr().out.strip() == str(out)

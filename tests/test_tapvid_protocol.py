@@ -176,9 +176,9 @@ def test_match_frames_with_read_ahead_gives_same_results():
 
 # ----------------------------------------------------------------- sharded / distributed runs
 def _without_seconds(obj):
-    """The results JSON less its wall times (the only thing that differs between runs)."""
+    """The results JSON less its wall times and its record (date, load, command: what differs between runs)."""
     if isinstance(obj, dict):
-        return {k: _without_seconds(v) for k, v in obj.items() if k != "seconds"}
+        return {k: _without_seconds(v) for k, v in obj.items() if k not in ("seconds", "record")}
     return obj
 
 
@@ -235,6 +235,8 @@ def test_single_process_resumes_a_sharded_run(tmp_path, monkeypatch):
     assert not list(tmp_path.glob("r.partial*")) and not (tmp_path / "r.tracks.npz.parts").exists()
     assert main(["eval", "tapvid", "--data", str(data), "--model", "zero", "--json", str(tmp_path / "s.json"), "--quiet"]) == 0
     assert _without_seconds(json.loads(out.read_text())) == _without_seconds(json.loads((tmp_path / "s.json").read_text()))
+    rec = json.loads(out.read_text())["record"]  # the CLI's report carries the common record
+    assert rec["benchmark"] == "tapvid" and rec["methods"] == ["zero"] and rec["data"]["tiny_tapvid.pkl"]["sha256"]
 
 
 def test_torchrun_two_processes_merge_equals_single_process(tmp_path):

@@ -7,10 +7,11 @@ from typing import Optional
 from .backbones import build_backbone, get_backbone_spec
 from .interface import GrowingSide
 from .model import DoduoModel
-from .models.doduo_net import DoduoNet, check_prior_stride
+from .models.doduo_net import check_prior_stride
 from .models.semantic_flow import SemanticFlowNet
 from .registry import MODELS, register_model
-from .weights import PRIOR_PREFIX, WeightsError, load_into, read_weights
+from .weights import PRIOR_PREFIX, load_into, read_weights
+from .weights.network import network_for
 from .weights.sources import BundledFile, CacheFile, HubSource, MissingWeightsError, PathLike, cache_dir
 
 DEFAULT_WEIGHTS = "doduo_dinov2s14.safetensors"
@@ -38,10 +39,7 @@ def model_from_file(path: PathLike, device: str = "cpu", name: Optional[str] = N
     prior = None
     if meta.prior is not None:
         prior = build_backbone(meta.prior, weights=prior_weights, pretrained=not has_prior)
-    try:
-        net = DoduoNet(prior, candidate_ratio=meta.candidate_ratio, upsampler=meta.upsampler, prior_stride=prior_stride)
-    except ValueError as exc:
-        raise WeightsError(f"{path}: {exc}") from None
+    net = network_for(meta, prior, prior_stride, source=str(path))
     load_into(net, sd, path, optional=() if has_prior else (PRIOR_PREFIX,))
     if prior is not None:
         prior.requires_grad_(False)

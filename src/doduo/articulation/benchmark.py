@@ -166,20 +166,17 @@ def run_benchmark(methods: Sequence[str], n: int = 30, seed: int = 0, size: int 
         ``summaries`` {method: :func:`summarize` output} and ``rows`` {method: per-sample rows};
         skipped methods appear in ``summaries`` as ``{"skipped": reason}``.
     """
+    from ..eval.harness import run_methods
     from .rendered_pairs import make_samples
 
     samples = make_samples(n, seed=seed, size=(size, size))
-    summaries, rows = {}, {}
-    for name in methods:
-        try:
-            fn = method_flow(name, device=device, **(options or {}).get(name, {}))
-        except (FileNotFoundError, KeyError, RuntimeError, ImportError, ValueError) as exc:
-            if not skip_missing:
-                raise
-            summaries[name] = {"skipped": f"{type(exc).__name__}: {exc}"}
-            continue
+
+    def evaluate(name: str, fn: FlowFn) -> list:
         if progress:
             print(f"{name}:", flush=True)
-        rows[name] = run_method(fn, samples, progress=progress, **kwargs)
-        summaries[name] = summarize(rows[name])
-    return summaries, rows
+        return run_method(fn, samples, progress=progress, **kwargs)
+
+    skip = (FileNotFoundError, KeyError, RuntimeError, ImportError, ValueError) if skip_missing else ()
+    runs = run_methods(methods, evaluate, device=device, options=options, load=method_flow, skip=skip)
+    summaries = {r.name: {"skipped": r.skipped} if r.skipped else summarize(r.result) for r in runs}
+    return summaries, {r.name: r.result for r in runs if not r.skipped}

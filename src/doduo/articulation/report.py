@@ -3,9 +3,11 @@
 A report is the JSON that ``doduo eval articulation --json`` writes::
 
     {"engine": {"engine": "MuJoCo 4.0.1", "gl_backend": "egl"}, "settings": {n, seed, size, joint, ...},
-     "weights": {method: {"file", "sha256"}}, "summaries": {method: ...}, "rows": {method: [...]}, "args": {...}}
+     "weights": {method: {"file", "sha256"}}, "summaries": {method: ...}, "rows": {method: [...]}, "args": {...},
+     "record": {...}}
 
-(``weights`` covers the methods whose weights are a file: ``doduo``'s bundled file or a path.)
+(``weights`` covers the methods whose weights are a file: ``doduo``'s bundled file or a path; ``record`` is the
+block every benchmark report carries, :mod:`doduo.eval.record`.)
 
 Re-running some methods with the same settings and merging (``--merge OLD.json``) replaces their
 rows in the old report and keeps the others, so one method (e.g. new default weights) can be
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
+from ..eval.record import RECORD_KEY, data_entry, make_record, merge_records
 from ..sim.backend import current_backend
 from ..sim.engine import engine_version
 
@@ -39,14 +42,25 @@ def weights_info(methods: Sequence[str]) -> dict:
     return out
 
 
-def make_report(summaries: dict, rows: dict, settings: dict, args: Optional[dict] = None) -> dict:
-    """A report dict (see the module docstring); ``settings`` must hold every key of :data:`SETTINGS`."""
+def make_report(summaries: dict, rows: dict, settings: dict, args: Optional[dict] = None,
+                argv: Optional[Sequence[str]] = None) -> dict:
+    """A report dict (see the module docstring); ``settings`` must hold every key of :data:`SETTINGS`
+    (and may hold ``device``, recorded in the :mod:`doduo.eval.record` block; ``argv``: the command's words)."""
     missing = [k for k in SETTINGS if k not in settings]
     if missing:
         raise ValueError(f"report settings lack {', '.join(missing)}")
+    methods = [m for m, s in summaries.items() if "skipped" not in s]
     return {"engine": engine_info(), "settings": {k: settings[k] for k in SETTINGS},
-            "weights": weights_info([m for m, s in summaries.items() if "skipped" not in s]), "summaries": summaries,
-            "rows": rows, "args": args or {}}
+            "weights": weights_info(methods), "summaries": summaries, "rows": rows, "args": args or {},
+            RECORD_KEY: articulation_record(methods, settings, argv)}
+
+
+def articulation_record(methods: Sequence[str], settings: dict, argv: Optional[Sequence[str]] = None) -> dict:
+    """The record block of a report: the scenes are rendered from the settings (no file, so no data sha256)."""
+    scenes = (f"doduo.articulation.rendered_pairs.make_samples ({engine_version()}; n {settings['n']}, "
+              f"seed {settings['seed']}, {settings['size']} px)")
+    return make_record("articulation", methods, {"rendered-pairs": data_entry(scenes)}, device=settings.get("device", "cpu"),
+                       argv=argv)
 
 
 def merge_reports(old: dict, new: dict) -> dict:
@@ -67,8 +81,11 @@ def merge_reports(old: dict, new: dict) -> dict:
     summaries = {**old["summaries"], **new["summaries"]}
     rows = {**old.get("rows", {}), **new.get("rows", {})}
     weights = {**old.get("weights", {}), **new.get("weights", {})}
-    return {**old, "weights": weights, "summaries": summaries, "rows": rows,
-            "args": {**old.get("args", {}), "merged": old.get("args", {}).get("merged", []) + [new.get("args", {})]}}
+    merged = {**old, "weights": weights, "summaries": summaries, "rows": rows,
+              "args": {**old.get("args", {}), "merged": old.get("args", {}).get("merged", []) + [new.get("args", {})]}}
+    if RECORD_KEY in new:
+        merged[RECORD_KEY] = merge_records(old.get(RECORD_KEY), new[RECORD_KEY])
+    return merged
 
 
 def header(report: dict) -> str:

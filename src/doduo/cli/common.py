@@ -6,6 +6,7 @@ code 2, argparse's one-line usage error), before any model loads or any file is 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Optional, Sequence
@@ -190,3 +191,29 @@ def check_output_folder(path: os.PathLike) -> None:
     """Raise a ValueError when ``path`` exists and is not a folder (it would be written into)."""
     if Path(path).exists() and not Path(path).is_dir():
         raise ValueError(f"-o {path} exists and is not a folder; give a folder path")
+
+
+def add_report_options(p: argparse.ArgumentParser, json_help: str = "write the report (settings, results, record) "
+                       "to this JSON file", json_required: bool = False, table: bool = True, merge: bool = True) -> None:
+    """The options every benchmark of the group spells the same way: --json, --markdown, --merge OLD.json, --quiet, --threads.
+
+    ``table=False`` leaves out --markdown, ``merge=False`` leaves out --merge (``doduo eval tapvid``: one model, resumable).
+    """
+    p.add_argument("--json", required=json_required, default=None, help=json_help)
+    if table:
+        p.add_argument("--markdown", default=None, help="write the table as Markdown to this file")
+    if merge:
+        p.add_argument("--merge", metavar="OLD.json", default=None,
+                       help="add or replace this run's methods in an earlier --json report made with the same settings "
+                            "(e.g. re-measure one model alone); the table then shows all methods")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_threads_option(p)
+
+
+def read_merge(path: Optional[str]) -> Optional[dict]:
+    """The earlier report that ``--merge`` names (None without --merge)."""
+    if path is None:
+        return None
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"--merge {path}: no such report; give an earlier --json file or drop --merge")
+    return json.loads(Path(path).read_text())

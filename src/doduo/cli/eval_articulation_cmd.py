@@ -6,8 +6,7 @@ import json
 from pathlib import Path
 
 from .articulation_cmd import add_joint_options
-from .common import (DODUO_METHOD_HELP, add_model_options, add_threads_option, apply_threads, method_options,
-                     positive_int)
+from .common import DODUO_METHOD_HELP, add_model_options, add_report_options, apply_threads, method_options, positive_int, read_merge
 
 DEFAULT_METHODS = ("oracle", "doduo", "dinov2-softargmax", "dis")
 
@@ -22,12 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--n", type=positive_int, default=30, help="number of pairs (cycling cabinet, laptop, drawer)")
     b.add_argument("--size", type=positive_int, default=256, help="image side in pixels")
     b.add_argument("--auto-mask", action="store_true", help="discover the moving part instead of the true mask")
-    add_threads_option(b)
-    b.add_argument("--progress", action="store_true")
-    b.add_argument("--json", help="write summaries and per-sample rows to this JSON file")
-    b.add_argument("--markdown", help="write the tables to this file")
-    b.add_argument("--merge", metavar="OLD.json", help="add or replace this run's methods in an earlier --json report "
-                   "made with the same settings (e.g. re-measure one model alone); the tables then show all methods")
+    add_report_options(b, json_help="write summaries, per-sample rows and the record to this JSON file")
+    b.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)  # the old spelling: progress is the default now
     add_joint_options(b, "known")
     add_model_options(b, model_help=DODUO_METHOD_HELP)
     b.set_defaults(func=_run)
@@ -39,11 +34,11 @@ def _run(args: argparse.Namespace) -> int:
 
     apply_threads(args)
     methods, options = method_options(args, args.methods)
-    old = json.loads(Path(args.merge).read_text()) if args.merge else None
+    old = read_merge(args.merge)
     if old is not None:
         merge_reports(old, make_report({}, {}, vars(args)))  # other settings fail here, before the run
     summaries, rows = run_benchmark(methods, n=args.n, seed=args.seed, size=args.size, device=args.device,
-                                    progress=args.progress, options=options, joint=args.joint, stride=args.stride,
+                                    progress=not args.quiet, options=options, joint=args.joint, stride=args.stride,
                                     threshold=args.threshold, auto_mask=args.auto_mask)
     for name, s in summaries.items():
         if "skipped" in s:

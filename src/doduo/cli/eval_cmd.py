@@ -1,5 +1,11 @@
 """The ``doduo eval`` group: ``tapvid``, ``flow`` and ``castle-pickle`` (thin wrappers over :mod:`doduo.eval`);
-``articulation`` and ``manipulation`` come from their own modules."""
+``articulation`` and ``manipulation`` come from their own modules.
+
+Every benchmark is spelled the same way (:func:`add_report_options`): ``--methods`` (the methods
+compared; ``doduo`` stands for ``--model`` and the model options), ``--json`` (the report, with its
+``record`` block: :mod:`doduo.eval.record`), ``--markdown`` (its table), ``--merge OLD.json`` (add or
+replace this run's methods in an earlier report of the same settings), ``--quiet`` (no progress) and
+``--threads`` (torch CPU threads)."""
 from __future__ import annotations
 
 import argparse
@@ -10,8 +16,8 @@ from pathlib import Path
 from typing import Optional
 
 from ..track.protocol import FB_THRESHOLD, VISIBILITY_RULES
-from .common import (DODUO_METHOD_HELP, add_model_options, load_model_from_args, method_options, model_name, positive_float,
-                     positive_int)
+from .common import (DODUO_METHOD_HELP, add_model_options, add_report_options, apply_threads, load_model_from_args, read_merge,
+                     method_options, model_name, positive_float, positive_int)
 
 SUMMARY_KEYS = ("aj_oracle", "aj_honest", "delta_avg", "oa_honest", "ad")
 FLOW_METHODS = ("zero", "dis", "farneback")  # `eval flow` default: the offline baselines
@@ -37,25 +43,22 @@ def register(subparsers) -> None:
                         "calibrated visibility call, or both (aj_honest_model is always reported)")
     t.add_argument("--no-backward", action="store_true", help="skip backward matches (honest AJ then uses confidence only)")
     t.add_argument("--max-videos", type=positive_int, default=None, help="evaluate only the first N videos")
-    t.add_argument("--json", required=True,
-                   help="output JSON (per-video + mean); OUT.partial.json holds progress (OUT.partial.rankR.json under "
-                        "torchrun, which shards the videos over its processes)")
+    add_report_options(t, json_required=True, table=False, merge=False,
+                       json_help="output JSON (per-video + mean); OUT.partial.json holds progress "
+                                 "(OUT.partial.rankR.json under torchrun, which shards the videos over its processes)")
     t.add_argument("--predictions", default=None,
                    help="predicted tracks + visibility, TAP-Vid layout (.npz); default OUT.tracks.npz beside --json, 'none' to skip")
-    t.add_argument("--quiet", action="store_true", help="no progress bars")
     add_model_options(t)
     t.set_defaults(func=_tapvid)
 
     b = sub.add_parser("flow", help="flow and matching with real ground truth (Castle, Motorcycle, stress set), side by side")
     b.add_argument("--methods", nargs="+", default=list(FLOW_METHODS),
                    help=f"models to compare: registry names or weights files; default {' '.join(FLOW_METHODS)}")
-    b.add_argument("--json", required=True, help="output JSON")
-    b.add_argument("--markdown", default=None, help="output markdown table")
+    add_report_options(b, json_required=True)
     b.add_argument("--quick", action="store_true", help="tiny versions of every benchmark (tests, smoke checks)")
     b.add_argument("--only", nargs="+", default=None, help="run only these benchmarks (motorcycle, castle, stress)")
     b.add_argument("--append", action="store_true",
-                   help="add these models to the results already in --json (same settings) instead of replacing them")
-    b.add_argument("--quiet", action="store_true", help="no progress bars")
+                   help="short for --merge with the --json file: add these models to the results already in it (same settings)")
     add_model_options(b, model_help=DODUO_METHOD_HELP + " (its row is named by them, e.g. 'doduo (bf16)')")
     b.set_defaults(func=_flow)
 
@@ -89,12 +92,15 @@ def _sidecars(out: str) -> list[Path]:
 def _tapvid(args: argparse.Namespace) -> int:
     from ..distributed import Group, device_for, world_from_env
     from ..eval.tapvid_protocol import ProtocolConfig
-    from ..eval.runner import evaluate_shard, merge_shards, remove_prediction_parts, save_predictions, save_results
+    from ..eval.record import RECORD_KEY
+    from ..eval.runner import (evaluate_shard, merge_shards, remove_prediction_parts, run_record, save_predictions,
+                               save_results)
 
     if args.raster < 16:
         raise ValueError(f"--raster must be >= 16, got {args.raster}")
     if not Path(args.data).is_file():
         raise FileNotFoundError(f"TAP-Vid file not found: {args.data}")
+    apply_threads(args)
     world = world_from_env()
     model = load_model_from_args(args, device=device_for(args.device, world))
     fb = None if args.no_backward else args.fb_threshold
@@ -111,6 +117,7 @@ def _tapvid(args: argparse.Namespace) -> int:
         shards = group.gather(shard)  # rank 0: every shard; the others: None
         if world.rank == 0:
             res, preds = merge_shards(shards)
+            res[RECORD_KEY] = run_record(res["config"], str(model.device))
             save_results(res, args.json)
             if predictions is not None:
                 save_predictions(predictions, preds, resolution)
@@ -154,11 +161,14 @@ def _flow(args: argparse.Namespace) -> int:
     from ..eval.benchmarks import merge_results, run_benchmarks, write_markdown
     from ..eval.resume import write_json_atomic
 
+    apply_threads(args)
     methods, options = method_options(args, args.methods)
+    merge = args.merge or (args.json if args.append and Path(args.json).is_file() else None)
+    old = read_merge(merge)
     res = run_benchmarks(methods, quick=args.quick, only=args.only, device=args.device, progress=not args.quiet,
                          options=options)
-    if args.append and Path(args.json).is_file():
-        res = merge_results(json.loads(Path(args.json).read_text()), res)
+    if old is not None:
+        res = merge_results(old, res)
     write_json_atomic(args.json, res)
     if args.markdown:
         Path(args.markdown).write_text(write_markdown(res))

@@ -5,7 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import DODUO_METHOD_HELP, add_model_options, method_options, positive_int
+from .common import DODUO_METHOD_HELP, add_model_options, add_report_options, apply_threads, method_options, positive_int, read_merge
 
 DEFAULT_METHODS = ("doduo", "dinov2-softargmax", "dis")
 
@@ -23,9 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--seed", type=int, default=0, help="first episode seed (default 0)")
     b.add_argument("--rule", default="largest", choices=("largest", "median", "random"), help="point-selection rule")
     b.add_argument("--quantile", type=float, default=0.9, help="displacement quantile for --rule largest (default 0.9)")
-    b.add_argument("--json", dest="json_out", default=None, help="write the full report (settings, per-episode logs) here")
+    add_report_options(b, json_help="write the full report (settings, per-episode logs, record) here")
     b.add_argument("--gif-dir", default=None, help="write one rollout GIF and one H.264 MP4 per episode into this folder")
-    b.add_argument("--quiet", action="store_true", help="no per-episode lines")
     add_model_options(b, model_help=DODUO_METHOD_HELP)
     b.set_defaults(func=_bench)
 
@@ -36,7 +35,7 @@ def _split(text: str) -> list[str]:
 
 def _bench(args: argparse.Namespace) -> int:
     from ..manipulation import PolicyConfig, SelectionConfig
-    from ..manipulation.bench import TASKS, format_table, run_benchmark
+    from ..manipulation.bench import TASKS, format_table, merge_reports, run_benchmark
 
     tasks = list(TASKS) if args.task == "all" else _split(args.task)
     for t in tasks:
@@ -44,8 +43,10 @@ def _bench(args: argparse.Namespace) -> int:
             raise ValueError(f"unknown task {t!r}; choose from {', '.join(TASKS)} or all")
     if args.episodes < 1 or args.max_iters < 1:
         raise ValueError("--episodes and --max-iters must be at least 1")
+    apply_threads(args)
     methods, options = method_options(args, args.methods)
     config = PolicyConfig(selection=SelectionConfig(rule=args.rule, quantile=args.quantile))
+    old = read_merge(args.merge)
 
     def progress(r) -> None:
         if not args.quiet:
@@ -56,10 +57,14 @@ def _bench(args: argparse.Namespace) -> int:
     report = run_benchmark(methods, tasks, episodes=args.episodes, max_iters=args.max_iters, seed=args.seed,
                            size=args.size, config=config, gif_dir=Path(args.gif_dir) if args.gif_dir else None,
                            device=args.device, options=options, progress=progress)
+    if old is not None:
+        report = merge_reports(old, report)
     print(f"engine: {report['settings']['engine']}")
-    print(format_table(report))
-    if args.json_out:
-        Path(args.json_out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json_out).write_text(json.dumps(report, indent=1))
-        print(f"report: {args.json_out}")
+    table = format_table(report)
+    print(table)
+    for path, text in ((args.json, json.dumps(report, indent=1)), (args.markdown, table + "\n")):
+        if path:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            Path(path).write_text(text)
+            print(f"wrote {path}")
     return 0

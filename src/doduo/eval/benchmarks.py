@@ -19,9 +19,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..interface import CorrespondenceModel
-from ..loading import load_model
 from .castle import castle_tapvid
+from .fingerprint import arrays_sha256, data_sha256
+from .harness import run_methods
 from .pairs import epe_scores, mean_of
+from .record import RECORD_KEY, data_entry, make_record, merge_records
 from .tapvid_protocol import ProtocolConfig
 from .runner import evaluate_tapvid
 from .stereo import evaluate_motorcycle
@@ -73,13 +75,15 @@ def evaluate_model(model: CorrespondenceModel, data: dict, settings: dict, progr
 
 
 def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Sequence[str]] = None, device: str = "cpu",
-                   progress: bool = True, options: Optional[Mapping[str, dict]] = None) -> dict:
+                   progress: bool = True, options: Optional[Mapping[str, dict]] = None,
+                   argv: Optional[Sequence[str]] = None) -> dict:
     """Run the benchmarks for each model name / checkpoint path (``options``: further :func:`doduo.load`
     options per name; such a model is reported as e.g. ``"<name> (bf16)"``, see :func:`model_label`).
 
     Returns:
         ``{"settings": ..., "models": {name: {"castle": ..., "motorcycle": ..., "stress": ...,
-        "seconds": total}}}``.
+        "seconds": total}}, "record": ...}`` (``record``: :func:`doduo.eval.record.make_record`, ``argv``
+        the command's words for it).
     """
     only = list(only or BENCHMARKS)
     unknown = set(only) - set(BENCHMARKS)
@@ -87,18 +91,29 @@ def run_benchmarks(models: Sequence[str], quick: bool = False, only: Optional[Se
         raise ValueError(f"unknown benchmark(s) {sorted(unknown)}; choose from {', '.join(BENCHMARKS)}")
     settings = dict(QUICK if quick else FULL, quick=quick, benchmarks=only)
     data = prepare_data(settings, only)
-    results = {}
-    for name in tqdm(list(models), desc="models", unit="model", disable=not progress):
-        opts = (options or {}).get(name, {})
-        model = load_model(name, device=device, **opts)
-        key = model_label(name, opts)
-        start = time.perf_counter()
-        results[key] = evaluate_model(model, data, settings, progress=progress)
-        results[key]["seconds"] = round(time.perf_counter() - start, 1)
+    bar = tqdm(total=len(models), desc="models", unit="model", disable=not progress)
+    runs = run_methods(list(models), lambda name, model: evaluate_model(model, data, settings, progress=progress),
+                       device=device, options=options, label=model_label, progress=lambda run: bar.update())
+    bar.close()
+    results = {r.label: {**r.result, "seconds": r.seconds} for r in runs}
     import torch
 
     settings["machine"] = f"{platform.machine()}, {torch.get_num_threads()} torch threads, torch {torch.__version__}"
-    return {"settings": settings, "models": results}
+    record = make_record("flow", list(results), data_record(data), {r.label: r.weights for r in runs}, device, argv)
+    return {"settings": settings, "models": results, RECORD_KEY: record}
+
+
+def data_record(data: dict) -> dict:
+    """The record's ``data`` block of :func:`prepare_data`'s inputs: each one's source and sha256."""
+    out = {}
+    if "castle" in data:
+        out["castle"] = data_entry("doduo.eval.castle.castle_tapvid (ViSP Castle-simu)", data_sha256(data["castle"]))
+    if "motorcycle" in data:
+        out["motorcycle"] = data_entry("skimage.data.stereo_motorcycle (Middlebury 2014)", arrays_sha256(data["motorcycle"]))
+    if "stress" in data:
+        arrays = [a for p in data["stress"] for a in (p.source, p.target, p.points, p.truth)]
+        out["stress"] = data_entry("doduo.eval.stress.make_stress_set (scikit-image photos)", arrays_sha256(arrays))
+    return out
 
 
 def model_label(name: str, options: Mapping[str, object]) -> str:
@@ -128,7 +143,10 @@ def merge_results(old: dict, new: dict) -> dict:
     diff = [k for k in keys if old["settings"].get(k) != new["settings"].get(k)]
     if diff:
         raise ValueError(f"cannot append: benchmark settings differ in {diff}; rerun all models or drop --append")
-    return {"settings": new["settings"], "models": {**old["models"], **new["models"]}}
+    merged = {"settings": new["settings"], "models": {**old["models"], **new["models"]}}
+    if RECORD_KEY in new:
+        merged[RECORD_KEY] = merge_records(old.get(RECORD_KEY), new[RECORD_KEY])
+    return merged
 
 
 def _pct(x: Optional[float]) -> str:

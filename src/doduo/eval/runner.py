@@ -21,6 +21,7 @@ from tqdm.auto import tqdm
 from ..atomic import atomic_write
 from ..interface import CorrespondenceModel
 from .fingerprint import data_sha256, file_sha256, model_sha256
+from .record import RECORD_KEY, data_entry, make_record, weights_entry
 from .tapvid_protocol import ProtocolConfig, evaluate_video
 from .resume import ResumeFile, write_json_atomic
 from .tapvid import load_tapvid_pickle, prepare_video
@@ -200,15 +201,25 @@ def evaluate_tapvid(
         resume_from: further sidecars to reuse finished videos from (see :func:`evaluate_shard`).
 
     Returns:
-        ``{"config": ..., "per_video": {name: scores}, "mean": scores}`` (see
-        :func:`doduo.eval.tapvid_protocol.score_video` for the keys).
+        ``{"config": ..., "per_video": {name: scores}, "mean": scores, "record": ...}`` (see
+        :func:`doduo.eval.tapvid_protocol.score_video` for the keys, :func:`run_record` for the record).
     """
     shard = evaluate_shard(model, data, config, resolution, resume_path, progress, model_name, max_videos,
                            predictions_path, resume_from=resume_from)
     results, predictions = merge_shards([shard])
+    results[RECORD_KEY] = run_record(results["config"])
     if predictions_path is not None:
         save_predictions(predictions_path, predictions, resolution)
     return results
+
+
+def run_record(config: dict, device: str = "cpu", argv: Optional[Sequence[str]] = None) -> dict:
+    """The :mod:`doduo.eval.record` block of a TAP-Vid run of ``config`` (a :class:`ShardResult`'s): its one
+    method, its data file (or in-memory data) with the config's sha256, the model's weights and fingerprint."""
+    name = config["model"] or "<model>"
+    data = {Path(config["data"]).name if config["data"] != "<in-memory>" else "in-memory": data_entry(config["data"], config["data_sha256"])}
+    weights = {name: {**weights_entry(config["model"]), "model_sha256": config["weights_sha256"]}}
+    return make_record("tapvid", [name], data, weights, device, argv)
 
 
 def _parts_dir(predictions_path: Union[str, os.PathLike]) -> Path:

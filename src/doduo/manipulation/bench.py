@@ -119,37 +119,32 @@ def load_model(name: str, device: str = "cpu", **options):
     return doduo.load(name, device=device, **options)
 
 
-def weights_digest(name: str) -> Optional[str]:
-    """sha256 of the weights file behind ``name`` (:func:`doduo.pretrained.weights_file`), else None."""
-    from ..eval.fingerprint import file_sha256
-    from ..pretrained import weights_file
-
-    path = weights_file(name)
-    return file_sha256(path) if path is not None else None
-
-
 def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], episodes: int = 10, max_iters: int = 5,
                   seed: int = 0, size: int = 256, config: PolicyConfig = PolicyConfig(), gif_dir: Optional[Path] = None,
                   device: str = "cpu", progress: Optional[Callable[[EpisodeResult], None]] = None,
-                  options: Optional[Mapping[str, dict]] = None) -> dict:
+                  options: Optional[Mapping[str, dict]] = None, argv: Optional[Sequence[str]] = None) -> dict:
     """Every model on every task for ``episodes`` seeded episodes (seeds ``seed .. seed+episodes-1``).
 
     ``tasks`` are names (built with a ``size`` x ``size`` camera) or :class:`Task` objects (used as they are);
     ``options`` maps a model name to further :func:`doduo.load` options for it (recorded in the settings).
+    The models run one after the other through :func:`doduo.eval.harness.run_methods`.
 
     Returns:
         A JSON-serialisable dict: ``settings``, ``results[model][task]`` with ``successes``,
-        ``episodes`` and the per-episode records.
+        ``episodes`` and the per-episode records, and ``record`` (:mod:`doduo.eval.record`; ``argv``:
+        the command's words for it).
     """
+    from ..eval.harness import run_methods
+    from ..eval.record import RECORD_KEY, data_entry, make_record
+
     if size < 16:
         raise ValueError(f"size must be at least 16 pixels, got {size}")
     camera = Camera(size=(int(size), int(size)))
     built = {t.name: t for t in (make_task(t, camera) if isinstance(t, str) else t for t in tasks)}
     cache: dict = {}  # (task, seed) -> (start, goal), shared by all models
-    results: dict = {}
-    for m in models:
-        model = load_model(m, device, **(options or {}).get(m, {}))
-        results[m] = {}
+
+    def evaluate(m: str, model) -> dict:
+        out = {}
         for t, task in built.items():
             rows = []
             for e in range(episodes):
@@ -162,15 +157,47 @@ def run_benchmark(models: Sequence[str], tasks: Sequence[Union[str, Task]], epis
                 rows.append(asdict(r))
                 if progress:
                     progress(r)
-            results[m][t] = {"successes": int(sum(r["success"] for r in rows)), "episodes": len(rows), "runs": rows}
+            out[t] = {"successes": int(sum(r["success"] for r in rows)), "episodes": len(rows), "runs": rows}
+        return out
+
+    runs = run_methods(list(models), evaluate, device=device, options=options, load=load_model)
+    results = {r.name: r.result for r in runs}
     settings = {"engine": engine_version(), "models": list(models), "tasks": list(built), "episodes": episodes,
                 "max_iters": max_iters, "seed": seed, "size": size, "policy": asdict(config),
                 "thresholds": {t: _threshold(task) for t, task in built.items()},
                 "physics": {t: _physics(task) for t, task in built.items()},
-                "weights_sha256": {m: weights_digest(m) for m in models}}
+                "weights_sha256": {r.name: r.weights["sha256"] for r in runs}}
     if any((options or {}).values()):
         settings["model_options"] = {m: dict(o) for m, o in options.items() if o}
-    return {"settings": settings, "results": results}
+    scenes = f"seeded MuJoCo episodes ({engine_version()}; seeds {seed}..{seed + episodes - 1}, {size} px)"
+    data = {t: data_entry(f"doduo.manipulation task {t!r}, {scenes}") for t in built}
+    record = make_record("manipulation", list(results), data, {r.name: r.weights for r in runs}, device, argv)
+    return {"settings": settings, "results": results, RECORD_KEY: record}
+
+
+def merge_reports(old: dict, new: dict) -> dict:
+    """``old`` with ``new``'s models added or replaced (``--merge``): both must have run the same episodes.
+
+    Raises:
+        ValueError: the reports differ in their engine, tasks, episodes, budget, seed, image size, policy or physics.
+    """
+    from ..eval.record import RECORD_KEY, merge_records
+
+    keys = ("engine", "tasks", "episodes", "max_iters", "seed", "size", "policy", "thresholds", "physics")
+    diff = [k for k in keys if old.get("settings", {}).get(k) != new["settings"].get(k)]
+    if diff:
+        raise ValueError(f"cannot merge manipulation reports with other {', '.join(diff)}; rerun all models with the same "
+                         "settings or drop --merge")
+    models = list(old["settings"]["models"]) + [m for m in new["settings"]["models"] if m not in old["settings"]["models"]]
+    settings = {**old["settings"], "models": models,
+                "weights_sha256": {**old["settings"].get("weights_sha256", {}), **new["settings"]["weights_sha256"]}}
+    opts = {**old["settings"].get("model_options", {}), **new["settings"].get("model_options", {})}
+    if opts:
+        settings["model_options"] = opts
+    merged = {"settings": settings, "results": {**old["results"], **new["results"]}}
+    if RECORD_KEY in new:
+        merged[RECORD_KEY] = merge_records(old.get(RECORD_KEY), new[RECORD_KEY])
+    return merged
 
 
 def _physics(task: Task) -> dict:

@@ -1,4 +1,5 @@
-"""The training network: :class:`doduo.models.doduo_net.DoduoNet` built from a training config.
+"""The training network: the one builder (:func:`doduo.weights.network.network_for`) given the metadata
+of a training config, so a run trains, snapshots and releases the network that ``doduo.load`` rebuilds.
 
 Its own module so that the trainer and the release step both import it without importing each other.
 """
@@ -8,17 +9,25 @@ from typing import Optional
 
 from torch import nn
 
+from ..weights import WeightsMeta
+from ..weights.network import network_for
 from .config import TrainConfig
+
+
+def config_meta(cfg: TrainConfig) -> WeightsMeta:
+    """The architecture metadata of ``cfg.model`` (prior, candidate ratio, upsampler) and its training crop,
+    as its released weights state them (:func:`doduo.train.release.trained_weights_meta` adds the steps)."""
+    return WeightsMeta(prior=cfg.model.backbone if cfg.model.semantic_prior else None,
+                       candidate_ratio=cfg.model.candidate_ratio, upsampler=cfg.model.upsampler, init=cfg.model.init,
+                       train_resolution=tuple(cfg.data.crop_size))
 
 
 def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tuple[nn.Module, nn.Module]:
     """``(DoduoNet, frozen backbone)`` for ``cfg.model`` (the backbone is shared with the prior)."""
     from ..backbones import build_backbone
-    from ..models.doduo_net import DoduoNet
 
     backbone = backbone if backbone is not None else build_backbone(cfg.model.backbone)
-    net = DoduoNet(backbone if cfg.model.semantic_prior else None, candidate_ratio=cfg.model.candidate_ratio,
-                   upsampler=cfg.model.upsampler)
+    net = network_for(config_meta(cfg), backbone if cfg.model.semantic_prior else None, source="the training config")
     if cfg.model.init:
         from ..models.upsampler import UPSAMPLER_PREFIX
         from ..weights import PRIOR_PREFIX, load_into, read_weights

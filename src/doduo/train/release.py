@@ -7,6 +7,7 @@ it from its own weights (the metadata's ``prior`` names it). The training loop w
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from pathlib import Path
@@ -16,6 +17,7 @@ import torch
 
 from ..weights import PRIOR_PREFIX, WeightsMeta, load_into, read_weights, trainable_state, write_weights
 from .config import TrainConfig, to_dict
+from .network import build_network, config_meta
 
 
 def steps_before(init: Optional[str]) -> int:
@@ -34,15 +36,7 @@ def trained_weights_meta(cfg: TrainConfig, step: int, total_before: Optional[int
     trained in stages states its whole training.
     """
     before = steps_before(cfg.model.init) if total_before is None else int(total_before)
-    return WeightsMeta(
-        prior=cfg.model.backbone if cfg.model.semantic_prior else None,
-        candidate_ratio=cfg.model.candidate_ratio,
-        upsampler=cfg.model.upsampler,
-        trained_steps=int(step),
-        trained_steps_total=before + int(step),
-        init=cfg.model.init,
-        train_resolution=tuple(cfg.data.crop_size),
-    )
+    return dataclasses.replace(config_meta(cfg), trained_steps=int(step), trained_steps_total=before + int(step))
 
 
 def save_trained_weights(net: torch.nn.Module, cfg: TrainConfig, step: int, path: str | os.PathLike,
@@ -78,8 +72,6 @@ def release_run(run: str | os.PathLike, out: str | os.PathLike, snapshot: Option
         raise FileNotFoundError(f"{run} is not a run folder (no {record.name})")
     cfg = load_config(record)
     if net is None:
-        from .network import build_network
-
         net, _ = build_network(cfg)
     if snapshot is not None:
         found = re.search(r"step_(\d+)", Path(snapshot).name)

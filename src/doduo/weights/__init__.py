@@ -6,6 +6,8 @@
   ``.safetensors`` + sidecar ``.json``) and :func:`write_weights`.
 * :mod:`doduo.weights.state`: :func:`load_into`, the key-checked ``load_state_dict`` every load
   goes through, and :func:`map_official_keys`.
+* :mod:`doduo.weights.network`: :func:`network_for`, the one network builder (the network a
+  metadata describes), used by ``doduo.load``, the trainer and the release step.
 * :mod:`doduo.weights.sources`: where a registry name's weights come from (bundled, cache, hub,
   URL) and the cache folder.
 
