@@ -80,7 +80,10 @@ class CorrespondenceModel(nn.Module):
             :data:`DEFAULT_MAX_PIXELS`).
 
     The policy is held in the public attributes ``multiple``, ``resolution``, ``max_side`` and
-    ``max_pixels`` (callers may change ``max_side`` between calls, e.g. :func:`doduo.track.working_side`);
+    ``max_pixels`` (the network's working size), ``refiner`` (an optional refinement stage,
+    :func:`doduo.refine.add_refinement`, run at :meth:`refine_size` before the flow is returned at the
+    input size) and ``refine_max_side`` (a bound on that size); callers may change ``max_side`` and
+    ``refine_max_side`` between calls (e.g. :func:`doduo.track.working_side`);
     ``device`` is where inputs are sent; ``name`` is the display name; ``calibration`` is the
     :class:`~doduo.confidence.Calibration` of the confidence (None: the generic one). ``min_pixels`` (a class or
     instance attribute, default 0) is the smallest working area: smaller inputs run upscaled to it

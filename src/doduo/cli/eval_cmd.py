@@ -9,9 +9,7 @@ replace this run's methods in an earlier report of the same settings), ``--quiet
 from __future__ import annotations
 
 import argparse
-import glob
 import json
-import re
 from pathlib import Path
 from typing import Optional
 
@@ -75,26 +73,10 @@ def register(subparsers) -> None:
     p.set_defaults(func=lambda args: p.print_help() or 2)
 
 
-def _partial_path(out: str, rank: Optional[int] = None) -> Path:
-    """The resume sidecar: ``OUT.partial.json``, or ``OUT.partial.rank{R}.json`` for a process of a distributed run."""
-    out = Path(out)
-    return out.with_name(out.stem + (".partial.json" if rank is None else f".partial.rank{rank}.json"))
-
-
-def _sidecars(out: str) -> list[Path]:
-    """Every resume sidecar of ``OUT`` there is (single-process and per-rank), whichever run left it."""
-    out = Path(out)
-    found = [p for p in out.parent.glob(glob.escape(out.stem) + ".partial*.json")
-             if p.name == out.stem + ".partial.json" or re.fullmatch(re.escape(out.stem) + r"\.partial\.rank\d+\.json", p.name)]
-    return sorted(found)
-
-
 def _tapvid(args: argparse.Namespace) -> int:
-    from ..distributed import Group, device_for, world_from_env
+    from ..distributed import device_for, world_from_env
+    from ..eval.runner import evaluate_tapvid
     from ..eval.tapvid_protocol import ProtocolConfig
-    from ..eval.record import RECORD_KEY
-    from ..eval.runner import (evaluate_shard, merge_shards, remove_prediction_parts, run_record, save_predictions,
-                               save_results)
 
     if args.raster < 16:
         raise ValueError(f"--raster must be >= 16, got {args.raster}")
@@ -103,32 +85,12 @@ def _tapvid(args: argparse.Namespace) -> int:
     apply_threads(args)
     world = world_from_env()
     model = load_model_from_args(args, device=device_for(args.device, world))
-    fb = None if args.no_backward else args.fb_threshold
-    config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=fb, conf_threshold=args.conf_threshold,
-                            visibility=args.visibility, backward=not args.no_backward)
-    partial = _partial_path(args.json, world.rank if world.distributed else None)
+    config = ProtocolConfig(query_mode=args.query_mode, fb_threshold=None if args.no_backward else args.fb_threshold,
+                            conf_threshold=args.conf_threshold, visibility=args.visibility, backward=not args.no_backward)
     predictions = _predictions_path(args.json, args.predictions)
-    resolution = (args.raster, args.raster)
-    with Group(world) as group:
-        shard = evaluate_shard(model, args.data, config, resolution, resume_path=partial,
-                               progress=not args.quiet and world.rank == 0, model_name=model_name(args),
-                               max_videos=args.max_videos, predictions_path=predictions, rank=world.rank,
-                               world_size=world.size, resume_from=_sidecars(args.json))
-        shards = group.gather(shard)  # rank 0: every shard; the others: None
-        if world.rank == 0:
-            res, preds = merge_shards(shards)
-            res[RECORD_KEY] = run_record(res["config"], str(model.device))
-            save_results(res, args.json)
-            if predictions is not None:
-                save_predictions(predictions, preds, resolution)
-        group.barrier()  # the merged files are written: the sidecars and parts can go
-        partial.unlink(missing_ok=True)
-        if world.rank == 0:
-            for other in _sidecars(args.json):
-                other.unlink(missing_ok=True)
-        if predictions is not None:
-            remove_prediction_parts(predictions)
-    if world.rank != 0:
+    res = evaluate_tapvid(model, args.data, config, (args.raster, args.raster), out=args.json, progress=not args.quiet,
+                          model_name=model_name(args), max_videos=args.max_videos, predictions_path=predictions, world=world)
+    if res is None:  # not rank 0: rank 0 reports
         return 0
     print(json.dumps({k: round(res["mean"][k], 4) for k in SUMMARY_KEYS if k in res["mean"]}))
     print(f"wrote {args.json}" + (f" and {predictions}" if predictions is not None else "")

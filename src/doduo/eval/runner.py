@@ -8,8 +8,10 @@ with, for every video ``NAME``, the arrays ``NAME/query_points``, ``NAME/tracks`
 """
 from __future__ import annotations
 
+import glob
 import json
 import os
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +21,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ..atomic import atomic_write
+from ..distributed import Group, World
 from ..interface import CorrespondenceModel
 from .fingerprint import data_sha256, file_sha256, model_sha256
 from .record import RECORD_KEY, data_entry, make_record, weights_entry
@@ -176,41 +179,75 @@ def evaluate_tapvid(
     data: Union[str, os.PathLike, dict],
     config: Optional[ProtocolConfig] = None,
     resolution: tuple[int, int] = (256, 256),
-    resume_path: Optional[Union[str, os.PathLike]] = None,
+    out: Optional[Union[str, os.PathLike]] = None,
     progress: bool = True,
     model_name: str = "",
     max_videos: Optional[int] = None,
     predictions_path: Optional[Union[str, os.PathLike]] = None,
-    resume_from: Sequence[Union[str, os.PathLike]] = (),
-) -> dict:
-    """Run the TAP-Vid protocol on every video (one process; :mod:`doduo.distributed` and the CLI shard it).
+    world: Optional[World] = None,
+) -> Optional[dict]:
+    """Run the TAP-Vid protocol on every video: in one process, or sharded over ``world``'s processes
+    (``torchrun``: :func:`doduo.distributed.world_from_env`), merged on rank 0.
 
     Args:
-        model: the model to evaluate.
+        model: the model to evaluate (on this process's device).
         data: a TAP-Vid pickle path or an already loaded ``{name: entry}`` dict (normalized points).
         config: protocol settings (default :class:`ProtocolConfig`).
         resolution: evaluation raster ``(H, W)``.
-        resume_path: sidecar file for resumable runs (None = not resumable).
-        progress: show tqdm bars.
+        out: the results JSON that rank 0 writes; the run is then resumable: each process keeps its finished
+            videos in a sidecar (:func:`partial_path`) whatever number of processes ran before, and the
+            sidecars go once the results are written. None: nothing written, not resumable.
+        progress: show tqdm bars (rank 0).
         model_name: stored in the results.
         max_videos: evaluate only the first videos (quick checks).
-        predictions_path: also write the predicted tracks and visibility here (``.npz``, see the
-            module docstring). With ``resume_path``, each video's predictions are kept in the folder
-            ``<predictions_path>.parts`` as it finishes, so a resumed run still saves them all;
-            :func:`remove_prediction_parts` deletes that folder.
-        resume_from: further sidecars to reuse finished videos from (see :func:`evaluate_shard`).
+        predictions_path: also write the predicted tracks and visibility here (``.npz``, see the module
+            docstring); in a resumable run each video's predictions wait in ``<predictions_path>.parts``.
+        world: the processes (default: this one alone).
 
     Returns:
-        ``{"config": ..., "per_video": {name: scores}, "mean": scores, "record": ...}`` (see
-        :func:`doduo.eval.tapvid_protocol.score_video` for the keys, :func:`run_record` for the record).
+        On rank 0 ``{"config": ..., "per_video": {name: scores}, "mean": scores, "record": ...}`` (see
+        :func:`doduo.eval.tapvid_protocol.score_video` for the keys, :func:`run_record` for the record);
+        None on the other ranks.
     """
-    shard = evaluate_shard(model, data, config, resolution, resume_path, progress, model_name, max_videos,
-                           predictions_path, resume_from=resume_from)
-    results, predictions = merge_shards([shard])
-    results[RECORD_KEY] = run_record(results["config"])
-    if predictions_path is not None:
-        save_predictions(predictions_path, predictions, resolution)
+    world = world or World()
+    partial = None if out is None else partial_path(out, world.rank if world.distributed else None)
+    with Group(world) as group:
+        shard = evaluate_shard(model, data, config, resolution, resume_path=partial, progress=progress and world.rank == 0,
+                               model_name=model_name, max_videos=max_videos, predictions_path=predictions_path,
+                               rank=world.rank, world_size=world.size, resume_from=sidecars(out) if out is not None else ())
+        shards = group.gather(shard)  # rank 0: every shard; the others: None
+        results = None
+        if world.rank == 0:
+            results, predictions = merge_shards(shards)
+            results[RECORD_KEY] = run_record(results["config"], str(getattr(model, "device", "cpu")))
+            if out is not None:
+                save_results(results, out)
+            if predictions_path is not None:
+                save_predictions(predictions_path, predictions, resolution)
+        group.barrier()  # the merged files are written: the sidecars and parts can go
+        if partial is not None:
+            partial.unlink(missing_ok=True)
+            if world.rank == 0:
+                for other in sidecars(out):
+                    other.unlink(missing_ok=True)
+        if predictions_path is not None:
+            remove_prediction_parts(predictions_path)
     return results
+
+
+def partial_path(out: Union[str, os.PathLike], rank: Optional[int] = None) -> Path:
+    """The resume sidecar of results file ``OUT``: ``OUT.partial.json``, or ``OUT.partial.rank{R}.json`` for
+    process ``rank`` of a distributed run."""
+    out = Path(out)
+    return out.with_name(out.stem + (".partial.json" if rank is None else f".partial.rank{rank}.json"))
+
+
+def sidecars(out: Union[str, os.PathLike]) -> list[Path]:
+    """Every resume sidecar of ``OUT`` there is (single-process and per-rank), whichever run left it."""
+    out = Path(out)
+    found = [p for p in out.parent.glob(glob.escape(out.stem) + ".partial*.json")
+             if p.name == out.stem + ".partial.json" or re.fullmatch(re.escape(out.stem) + r"\.partial\.rank\d+\.json", p.name)]
+    return sorted(found)
 
 
 def run_record(config: dict, device: str = "cpu", argv: Optional[Sequence[str]] = None) -> dict:
