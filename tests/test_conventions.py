@@ -4,7 +4,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from doduo.conventions import coords_grid, full_to_low_coords, low_to_full_coords, normalize_coords, sample, upsample_flow, warp
+from doduo.conventions import (coords_grid, full_to_low_coords, low_to_full_coords, nearest_pixel, normalize_coords,
+                               round_trip_error, sample, upsample_flow, warp)
 
 
 def test_sampling_at_pixel_centres_returns_the_pixels():
@@ -37,3 +38,15 @@ def test_upsampled_flow_scales_and_grid_mapping_round_trips():
     torch.testing.assert_close(low_to_full_coords(full_to_low_coords(p)), p)
     # the centre of 1/8 cell (0, 0) is the centre of the top-left 8x8 block: pixel 3.5
     assert low_to_full_coords(torch.tensor(0.0)) == 3.5
+
+
+def test_round_trip_error_and_nearest_pixel():
+    fwd = torch.zeros(1, 2, 6, 8)
+    fwd[:, 0] = 2.0  # every pixel moves +2 in x
+    assert torch.allclose(round_trip_error(fwd, -fwd), torch.zeros(1, 6, 8))  # a consistent pair: back home
+    back = torch.zeros(1, 2, 6, 8)
+    back[:, 1, :, 5] = 1.0  # the column the pixels of column 3 land on sends them 1 px down
+    err = round_trip_error(fwd, back)
+    assert torch.allclose(err[0, :, 3], torch.full((6,), (2.0 ** 2 + 1.0) ** 0.5)) and torch.allclose(err[0, :, 0], torch.full((6,), 2.0))
+    pts = torch.tensor([[0.4, 0.6], [2.5, 3.5], [-3.0, 9.0], [7.6, 1.49]])
+    assert nearest_pixel(pts, (6, 8)).tolist() == [[0.0, 1.0], [2.0, 4.0], [0.0, 5.0], [7.0, 1.0]]  # half to even, clamped

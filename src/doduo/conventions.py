@@ -111,6 +111,15 @@ def outside_image(points, size):
     return (x < -0.5) | (x > w - 0.5) | (y < -0.5) | (y > h - 0.5)
 
 
+def round_trip_error(flow: torch.Tensor, backward: torch.Tensor) -> torch.Tensor:
+    """|flow(p) + backward(p + flow(p))| [B, H, W] at every pixel centre p: how far the forward-backward round
+    trip misses (pixels) for flows [B, 2, H, W] (``backward`` sampled bilinearly at the target, border-clamped)."""
+    b, _, h, w = flow.shape
+    f = flow.flatten(2).transpose(1, 2)  # [B, HW, 2]
+    p = coords_grid(b, h, w, flow.device).flatten(2).transpose(1, 2)  # [B, HW, 2]
+    return (f + sample(backward.to(f.dtype), p + f, padding="border")).norm(dim=-1).view(b, h, w)
+
+
 def nearest_pixel(points: torch.Tensor, size) -> torch.Tensor:
     """The pixel centre nearest each (x, y) of ``points [..., 2]`` in an image of ``size = (H, W)``
     (rounded half to even as ``sample(..., mode="nearest")``, clamped into the image)."""

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from ..interface import CorrespondenceModel
-from ..conventions import sample
+from ..conventions import round_trip_error
 from .geometry import depth_at, lift
 from .selection import SelectionConfig, select_point
 
@@ -106,16 +106,12 @@ class CorrespondencePolicy:
         source = self.config.confidence
         res = self.model.predict(current_rgb, goal_rgb, with_confidence=source in ("auto", "model"))
         flow = res.flow[:1].float()  # [1, 2, H, W]
-        h, w = flow.shape[-2:]
         conf = None
         if source in ("auto", "model"):
             conf = res.confidence[0].float().clamp(0, 1).cpu().numpy()  # [H, W]
         elif source == "cycle":
             back = self.model.flow(goal_rgb, current_rgb)[:1].float()  # [1, 2, H, W]
-            ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32), torch.arange(w, dtype=torch.float32), indexing="ij")
-            target = torch.stack([xs, ys], -1).reshape(1, -1, 2).to(flow.device) + flow.flatten(2).transpose(1, 2)  # [1, HW, 2]
-            b = sample(back, target)  # [1, HW, 2] backward flow at the targets
-            err = (flow.flatten(2).transpose(1, 2) + b).norm(dim=-1).reshape(h, w)  # [H, W]
+            err = round_trip_error(flow, back)[0]  # [H, W]
             conf = torch.exp(-(err / self.config.cycle_tol) ** 2).cpu().numpy()
         return flow[0].permute(1, 2, 0).cpu().numpy(), conf
 

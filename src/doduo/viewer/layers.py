@@ -13,7 +13,7 @@ import torch
 from matplotlib import colormaps
 from PIL import Image
 
-from ..conventions import sample, warp
+from ..conventions import round_trip_error, warp
 from ..viz import flow_to_color
 from .inspect import PairInspection
 
@@ -42,12 +42,7 @@ def fb_error_map(flow: np.ndarray, flow_bwd: np.ndarray) -> np.ndarray:
     """Forward-backward error [H, W] in pixels from flows [2, H, W] (``flow_bwd`` sampled at p + f(p))."""
     f = torch.from_numpy(np.ascontiguousarray(flow))[None]  # [1, 2, H, W]
     b = torch.from_numpy(np.ascontiguousarray(flow_bwd))[None]
-    _, _, h, w = f.shape
-    ys, xs = torch.meshgrid(torch.arange(h, dtype=torch.float32), torch.arange(w, dtype=torch.float32), indexing="ij")
-    p = torch.stack([xs, ys], -1).view(1, -1, 2)  # [1, H*W, 2]
-    fp = f.flatten(2).transpose(1, 2)  # [1, H*W, 2]
-    bp = sample(b, p + fp, mode="bilinear", padding="border")  # [1, H*W, 2]
-    return (fp + bp).norm(dim=-1).view(h, w).numpy()
+    return round_trip_error(f, b)[0].numpy()
 
 
 def make_layers(insp: PairInspection) -> Layers:
