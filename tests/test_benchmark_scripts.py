@@ -43,6 +43,8 @@ EXEMPT = {
     "benchmarks/performance/ab_compare.py": "checks a git revision out into a temporary worktree (changes the "
                                             "repository's worktree list) and times it against the working tree",
     "benchmarks/performance/compile_check.py": "torch.compile (inductor) needs a C++ toolchain and minutes of compilation",
+    "benchmarks/performance/onnxruntime_check.py": "needs onnxruntime, which is not a dependency of doduo (measured not "
+                                                   "worth one: onnxruntime_check.log)",
     "benchmarks/network_size/select_network_size.py": "the selection rule's fixed sets (up to 1080x1920) and candidates: "
                                                       "hours, no smaller run is this script's",
     "benchmarks/performance/bench_inference.py": "minutes whatever --sizes: its fixed parts (the 2048^3 fp32 and bf16 "
