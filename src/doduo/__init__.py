@@ -34,7 +34,9 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             ``refine="dis"`` or ``refine=None`` (pixel-precise refinement of the flow by OpenCV DIS started
             from the model's flow, :mod:`doduo.refine`; the default is the name's own: ``"dis"`` for
             ``doduo``, None for the other names and for weight files; None = the network's own flow),
-            ``prior_stride=8|16`` (Doduo networks: input pixels per semantic-prior token).
+            ``prior_stride=8|16`` (Doduo networks: input pixels per semantic-prior token),
+            ``test_rotations=N`` (the target also tried turned by every 360/N degrees, each pixel keeping the
+            most confident answer: :mod:`doduo.rotations`; N times the cost; the frames paths of tracking do not).
             ``max_side`` and ``resolution`` set the *network's* working size; a refined model's flow is
             refined and returned at the input size (``model.working_size(h, w)``: the network's,
             ``model.refine_size(h, w)``: the refinement's). When the name's refinement runs, the name's

@@ -26,6 +26,7 @@ from .conventions import nearest_pixel, sample
 from .io import ImageLike, to_batch, to_pair
 from .lookahead import Remembered
 from .refine import Refiner, refine_result
+from .rotations import most_confident, rotate_image, rotation_angles, unrotate
 from .results import FlowResult, MatchResult, sample_judgement
 
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
@@ -113,10 +114,12 @@ class CorrespondenceModel(nn.Module):
         self.calibration: Optional[Calibration] = None  # None: the generic one (see confidence_calibration)
         self.refiner: Optional[Refiner] = None  # the refinement stage (doduo.refine.add_refinement), None: none
         self.refine_max_side: Optional[int] = None  # bound on the refinement's longer side (None: the input's)
+        self.test_rotations = 1  # targets tried at this many rotations, most confident kept (doduo.rotations)
         self.train(False)  # an inference model: eval mode until a caller asks otherwise
 
     def extra_repr(self) -> str:
         stage = "" if self.refiner is None else f", refiner={self.refiner}, refine_max_side={self.refine_max_side}"
+        stage += f", test_rotations={self.test_rotations}" if self.test_rotations > 1 else ""
         return (f"name={self.name!r}, multiple={self.multiple}, resolution={self.resolution}, max_side={self.max_side}, "
                 f"max_pixels={self.max_pixels}, device={self.device}{stage}")
 
@@ -201,8 +204,10 @@ class CorrespondenceModel(nn.Module):
         """``model(src, dst)``: the dense flow ``[B, 2, H, W]`` in input pixels, equal to :meth:`flow`.
 
         Unlike :meth:`flow` it runs in the caller's grad mode (as any module's ``forward``): wrap it in
-        ``torch.no_grad()`` for inference, or call :meth:`flow`.
+        ``torch.no_grad()`` for inference, or call :meth:`flow`. With ``test_rotations`` it is :meth:`flow`.
         """
+        if self.test_rotations > 1:
+            return self.flow(src, dst)
         return self._predict(src, dst).flow
 
     @torch.no_grad()
@@ -211,16 +216,25 @@ class CorrespondenceModel(nn.Module):
         optional candidate mask.
 
         The confidence needs the backward flow too (one batched pass for Doduo); ``with_confidence=False``
-        skips it (``confidence`` and ``visible`` are then None), as :meth:`flow` does.
+        skips it (``confidence`` and ``visible`` are then None), as :meth:`flow` does. With
+        ``test_rotations`` > 1 the target is also tried turned (:mod:`doduo.rotations`: each pixel keeps
+        the most confident hypothesis; the confidence is then always computed, since it chooses).
         """
-        if not with_confidence:
+        if not with_confidence and self.test_rotations == 1:
             return self._predict(src, dst, with_mask)
         a, b = to_pair(src, dst)
         if with_mask:
             fwd, bwd = self._predict(a, b, with_mask=True), self._predict(b, a)
         else:
             fwd, bwd = self._predict_bidirectional(a, b)
-        return self._judge(fwd, bwd, a, b, both=False)[0]  # the backward result is dropped: not judged
+        plain = self._judge(fwd, bwd, a, b, both=False)[0]  # the backward result is dropped: not judged
+        if self.test_rotations == 1:
+            return plain
+        turned = []
+        for angle in rotation_angles(self.test_rotations)[1:]:
+            fwd, bwd = unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
+            turned.append(self._judge(fwd, bwd, a, b, both=False)[0])
+        return most_confident([plain, *turned])
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""
@@ -391,7 +405,7 @@ class CorrespondenceModel(nn.Module):
         and runs :meth:`match` back per frame; Doduo overrides it with one network pass per pair. A model
         with a refinement stage takes both from its frames path (:meth:`_judged_frames`).
         """
-        if self.refiner is not None:
+        if self.refiner is not None and self.test_rotations == 1:
             yield from self._judged_frames(query, frames, points)
             return
         seen = Remembered(frames)
@@ -407,10 +421,10 @@ class CorrespondenceModel(nn.Module):
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
         """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work;
         a refinement stage's frames path gives the backward flow, a cue of the confidence, in the same pass)."""
-        if self.refiner is not None:
+        if self.refiner is not None and self.test_rotations == 1:
             yield from (there for there, _ in self._judged_frames(query, frames, points))
             return
-        for frame in frames:
+        for frame in frames:  # each through match (with test_rotations: the turned targets too)
             yield self.match(query, frame, points)
 
     @torch.no_grad()

@@ -7,13 +7,16 @@ from typing import Optional
 from .confidence import shipped_calibration
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
 from .refine import add_refinement, make_refiner
+from .rotations import rotation_angles
 from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
 
 _NAME_DEFAULT = object()  # ``refine`` not given: the registered name's default
 
 
-def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_NAME_DEFAULT, **options) -> CorrespondenceModel:
+def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_NAME_DEFAULT, test_rotations: int = 1,
+               **options) -> CorrespondenceModel:
     """See :func:`doduo.load`."""
+    rotation_angles(test_rotations)  # a bad value fails before the model is built
     if name_or_path is None:
         name_or_path = DEFAULT_MODEL
     options.setdefault("max_pixels", DEFAULT_MAX_PIXELS)  # the pixel budget; max_pixels=None or 0 lifts it
@@ -35,6 +38,7 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
         model = model_from_file(name_or_path, device=device, **options)
     if refiner is not None:
         add_refinement(model, refine)
+    model.test_rotations = test_rotations
     if registered:  # the confidence's calibration fitted for this model (weights files: the generic one)
         model.calibration = shipped_calibration(model.name)
     return model

@@ -95,6 +95,9 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--prior-stride", type=int, choices=(8, 16), default=None,
                    help="input pixels per semantic-prior token of a Doduo network: 8 = one per flow cell (the paper's), "
                         "16 = a grid half as fine (4x fewer tokens); default: the model's own (16 for doduo refined, else 8)")
+    g.add_argument("--test-rotations", type=positive_int, default=None, metavar="N",
+                   help="also try the target turned by every 360/N degrees and keep each pixel's most confident answer "
+                        "(4: every 90, 8: every 45; N times the cost); default 1 = none")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
@@ -113,6 +116,8 @@ def model_options(args: argparse.Namespace) -> dict:
         opts["refine"] = args.refine  # "none" = no refinement (doduo.refine.make_refiner)
     if getattr(args, "prior_stride", None) is not None:
         opts["prior_stride"] = args.prior_stride
+    if getattr(args, "test_rotations", None) is not None:
+        opts["test_rotations"] = args.test_rotations
     return opts
 
 

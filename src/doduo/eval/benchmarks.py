@@ -5,6 +5,8 @@
 * ``motorcycle`` — Middlebury Motorcycle stereo at 320x480 (:mod:`doduo.eval.stereo`).
 * ``stress`` — scikit-image photographs under homographies / non-rigid warps with lighting changes
   (:mod:`doduo.eval.stress`).
+* ``rotation`` — the same photographs turned by 25–60° and zoomed by ×0.7–1.4, relit
+  (:func:`doduo.eval.stress.make_rotation_set`; issue 23).
 
 ``quick=True`` shrinks each one (for tests and smoke checks); its numbers are not comparable with
 the full ones.
@@ -27,13 +29,15 @@ from .record import RECORD_KEY, data_entry, make_record, merge_records
 from .tapvid_protocol import ProtocolConfig
 from .runner import evaluate_tapvid
 from .stereo import evaluate_motorcycle
-from .stress import IMAGES, make_stress_set
+from .stress import IMAGES, make_rotation_set, make_stress_set
 
-BENCHMARKS = ("castle", "motorcycle", "stress")
+BENCHMARKS = ("castle", "motorcycle", "stress", "rotation")
 FULL = {"castle_frames": list(range(1, 41)), "castle_points": 256, "motorcycle_size": [320, 480],
-        "stress_size": 256, "stress_images": list(IMAGES[:4]), "stress_per_image": 2}
+        "stress_size": 256, "stress_images": list(IMAGES[:4]), "stress_per_image": 2,
+        "rotation_size": 256, "rotation_images": list(IMAGES), "rotation_per_image": 2}
 QUICK = {"castle_frames": list(range(1, 41, 4)), "castle_points": 48, "motorcycle_size": [160, 240],
-         "stress_size": 128, "stress_images": list(IMAGES[:2]), "stress_per_image": 1}
+         "stress_size": 128, "stress_images": list(IMAGES[:2]), "stress_per_image": 1,
+         "rotation_size": 128, "rotation_images": list(IMAGES[:2]), "rotation_per_image": 1}
 
 
 def prepare_data(settings: dict, only: Sequence[str]) -> dict:
@@ -47,6 +51,9 @@ def prepare_data(settings: dict, only: Sequence[str]) -> dict:
         data["motorcycle"] = load_motorcycle()
     if "stress" in only:
         data["stress"] = make_stress_set(settings["stress_size"], tuple(settings["stress_images"]), settings["stress_per_image"])
+    if "rotation" in only:
+        data["rotation"] = make_rotation_set(settings["rotation_size"], tuple(settings["rotation_images"]),
+                                             settings["rotation_per_image"])
     return data
 
 
@@ -71,6 +78,8 @@ def evaluate_model(model: CorrespondenceModel, data: dict, settings: dict, progr
         out["motorcycle"] = evaluate_motorcycle(model, tuple(settings["motorcycle_size"]), data["motorcycle"])
     if "stress" in data:
         out["stress"] = evaluate_stress(model, data["stress"])
+    if "rotation" in data:
+        out["rotation"] = evaluate_stress(model, data["rotation"])["rotation"]
     return out
 
 
@@ -113,6 +122,9 @@ def data_record(data: dict) -> dict:
     if "stress" in data:
         arrays = [a for p in data["stress"] for a in (p.source, p.target, p.points, p.truth)]
         out["stress"] = data_entry("doduo.eval.stress.make_stress_set (scikit-image photos)", arrays_sha256(arrays))
+    if "rotation" in data:
+        arrays = [a for p in data["rotation"] for a in (p.source, p.target, p.points, p.truth)]
+        out["rotation"] = data_entry("doduo.eval.stress.make_rotation_set (scikit-image photos)", arrays_sha256(arrays))
     return out
 
 
@@ -130,6 +142,8 @@ def model_label(name: str, options: Mapping[str, object]) -> str:
         parts.append(f"max_side {options['max_side'] or 'none'}")
     if "prior_stride" in options:
         parts.append(f"prior_stride {options['prior_stride']}")
+    if options.get("test_rotations", 1) != 1:
+        parts.append(f"test_rotations {options['test_rotations']}")
     return f"{name} ({', '.join(parts)})" if parts else name
 
 
@@ -178,6 +192,8 @@ def write_markdown(results: dict) -> str:
         pair_cols.append(("motorcycle", None, "Motorcycle"))
     if any("stress" in r for r in models.values()):
         pair_cols += [("stress", "homography", "Homography"), ("stress", "nonrigid", "Non-rigid")]
+    if any("rotation" in r for r in models.values()):
+        pair_cols.append(("rotation", None, "Rotation+zoom"))
     if pair_cols:
         ms = s.get("motorcycle_size", ["?", "?"])
         lines += [f"**Image pairs with exact ground truth** (EPE in px, shares in %; Motorcycle at {ms[0]}×{ms[1]}, "

@@ -10,6 +10,10 @@ is the source warped by a known map ``F`` (``target(F(p)) = source(p)``), then r
 * lighting (both): gain 0.6–1.4, gamma 0.7–1.4, bias ±0.08, per-channel tint ±8 %, a linear
   illumination ramp ±15 %, Gaussian noise σ = 0.01.
 
+A second set, :func:`make_rotation_set` (issue 23), turns the photographs by 25–60° (either sense) about
+a random centre in the middle half of the frame and scales them by ×0.7–1.4 (log-uniform), then relights
+them the same way: the motion a camera that rolls or approaches makes, beyond the training motion.
+
 Queries: a grid every 8 px of pixel centres; points whose true target leaves the frame are not
 scored. Ground truth positions are exact (the warp is known), up to the renderer's interpolation.
 """
@@ -120,6 +124,33 @@ def nonrigid_pair(src: np.ndarray, rng: np.random.Generator, iterations: int = 3
     pi = pts.astype(int)
     truth = pts @ a[:, :2].T + a[:, 2] + field[pi[:, 1], pi[:, 0]]
     return target, pts, truth
+
+
+def rotation_pair(src: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(target, points, truth)`` for a rotation by 25-60 degrees (random sense) and a zoom by x0.7-1.4 about a
+    random centre in the middle half of the frame."""
+    s = src.shape[0]
+    angle = float(rng.choice([-1.0, 1.0]) * rng.uniform(25.0, 60.0))
+    scale = float(np.exp(rng.uniform(np.log(0.7), np.log(1.4))))
+    centre = rng.uniform(0.25, 0.75, 2) * (s - 1)
+    m = cv2.getRotationMatrix2D((float(centre[0]), float(centre[1])), angle, scale)  # [2, 3] source -> target pixels
+    target = cv2.warpAffine(src, m, (s, s), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+    pts = _grid(s)
+    return target, pts, pts @ m[:, :2].T + m[:, 2]
+
+
+def make_rotation_set(size: int = 256, images: tuple[str, ...] = IMAGES, per_image: int = 2, seed: int = 1) -> list[StressPair]:
+    """``per_image`` rotated-and-zoomed, relit pairs (:func:`rotation_pair`) of each photograph, kind ``"rotation"``."""
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for name in images:
+        src = photo(name, size)
+        for j in range(per_image):
+            target, pts, truth = rotation_pair(src, rng)
+            target = relight(rng, target)
+            inside = np.all((truth >= 0) & (truth <= size - 1), axis=1)
+            pairs.append(StressPair(f"{name}-rotation-{j}", "rotation", src, target, pts[inside], truth[inside]))
+    return pairs
 
 
 def make_stress_set(size: int = 256, images: tuple[str, ...] = IMAGES[:4], per_image: int = 2, seed: int = 0) -> list[StressPair]:
