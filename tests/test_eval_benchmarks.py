@@ -95,3 +95,34 @@ def test_cli_castle_pickle_then_eval_tapvid(tmp_path):
     res = json.loads(out.read_text())
     assert list(res["per_video"]) == ["castle-simu"]
     assert res["mean"]["n_frames"] == 5 and res["mean"]["ad"] > 10  # the camera moves: zero flow is far off
+
+
+def test_rotation_set_truth_follows_the_turn_and_zoom():
+    import cv2
+
+    from doduo.eval.stress import IMAGES, make_rotation_set, photo, rotation_pair
+
+    src = photo("coffee", 128)
+    target, pts, truth = rotation_pair(src, np.random.default_rng(0))
+    inside = np.all((truth >= 1) & (truth <= 126), axis=1)
+    grey_s, grey_t = (cv2.cvtColor(x, cv2.COLOR_RGB2GRAY).astype(np.float32) for x in (src, target))
+    at_truth = cv2.remap(grey_t, truth[inside, 0].astype(np.float32)[None], truth[inside, 1].astype(np.float32)[None],
+                         cv2.INTER_LINEAR)[0]
+    assert np.median(np.abs(at_truth - grey_s[pts[inside, 1].astype(int), pts[inside, 0].astype(int)])) < 4  # grey levels
+    d = np.linalg.norm(truth[1:] - truth[:-1], axis=1)  # neighbours 8 px apart: the zoom's share of 8 px
+    assert 0.7 * 8 - 0.1 < np.median(d) < 1.4 * 8 + 0.1
+    pairs = make_rotation_set(128, IMAGES[:2], per_image=2)
+    fits = [np.linalg.lstsq(np.c_[p.points, np.ones(len(p.points))], p.truth, rcond=None)[0].T for p in pairs]  # [2, 3] each
+    angles = [abs(np.degrees(np.arctan2(m[0, 1], m[0, 0]))) for m in fits]  # cv2.getRotationMatrix2D's convention
+    zooms = [np.hypot(m[0, 0], m[0, 1]) for m in fits]
+    assert len(pairs) == 4 and all(p.kind == "rotation" for p in pairs)
+    assert all(25 - 1e-6 <= a <= 60 + 1e-6 for a in angles) and all(0.7 - 1e-6 <= z <= 1.4 + 1e-6 for z in zooms)
+
+
+def test_flow_benchmarks_run_the_rotation_set(tmp_path):
+    out = tmp_path / "r.json"
+    assert main(["eval", "flow", "--quick", "--only", "rotation", "--methods", "zero", "dis", "--json", str(out), "--quiet"]) == 0
+    res = json.loads(out.read_text())
+    assert set(res["models"]) == {"zero", "dis"} and res["models"]["zero"]["rotation"]["n_pairs"] == 2
+    assert res["models"]["zero"]["rotation"]["delta_avg"] < 0.2  # nothing stays put under a 25-60 degree turn
+    assert "rotation" in res["record"]["data"]

@@ -58,6 +58,8 @@ def main() -> None:
     ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"),
                     help="size of both sets (default: the rule's); other values only for smoke checks")
     ap.add_argument("--candidates", type=int, nargs="+", default=list(CANDIDATES))
+    ap.add_argument("--choice", choices=("image", "pixel"), default="image",
+                    help="how the hypotheses are chosen among (doduo.rotations; default image)")
     args = ap.parse_args()
     size = tuple(args.size)
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
@@ -65,6 +67,7 @@ def main() -> None:
     results = {}
     for n in args.candidates:
         model = doduo.load(test_rotations=n)
+        model.rotation_choice = args.choice
         start = time.perf_counter()
         scores = selection_scores(model, sel)
         errs = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in rot])
@@ -75,7 +78,7 @@ def main() -> None:
     picked = choose(results) if 1 in results else None
     print(f"selected: test_rotations {picked}")
     with open(args.json, "w") as f:
-        json.dump({"size": list(size), "rotated_pairs": args.pairs, "ranges": vars(ROTATED) | {"scale": list(ROTATED.scale)},
+        json.dump({"size": list(size), "rotated_pairs": args.pairs, "choice": args.choice, "ranges": vars(ROTATED) | {"scale": list(ROTATED.scale)},
                    "candidates": {str(n): r for n, r in results.items()}, "selected": picked}, f, indent=1)
 
 

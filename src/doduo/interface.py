@@ -115,6 +115,7 @@ class CorrespondenceModel(nn.Module):
         self.refiner: Optional[Refiner] = None  # the refinement stage (doduo.refine.add_refinement), None: none
         self.refine_max_side: Optional[int] = None  # bound on the refinement's longer side (None: the input's)
         self.test_rotations = 1  # targets tried at this many rotations, most confident kept (doduo.rotations)
+        self.rotation_choice = "image"  # ... over the whole image, or "pixel" by pixel
         self.train(False)  # an inference model: eval mode until a caller asks otherwise
 
     def extra_repr(self) -> str:
@@ -234,7 +235,7 @@ class CorrespondenceModel(nn.Module):
         for angle in rotation_angles(self.test_rotations)[1:]:
             fwd, bwd = unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
             turned.append(self._judge(fwd, bwd, a, b, both=False)[0])
-        return most_confident([plain, *turned])
+        return most_confident([plain, *turned], self.rotation_choice)
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""

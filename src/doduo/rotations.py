@@ -5,8 +5,9 @@ but the flow does not land. Turning the *target* back by a guessed angle brings 
 range the network knows. For each angle θ of ``model.test_rotations`` the model predicts both directions
 between the source and the target turned by θ about its centre (the same canvas, zeros outside); the
 flows are mapped back into the target's own pixels (:func:`unrotate`), each hypothesis is judged by the
-model's calibrated confidence on the original pair (:mod:`doduo.confidence`), and every pixel keeps the
-hypothesis it is most confident in (θ = 0, the plain prediction, is always one of them).
+model's calibrated confidence on the original pair (:mod:`doduo.confidence`), and the model keeps the
+hypothesis it is most confident in — over the whole image (``rotation_choice="image"``: the highest mean
+confidence) or pixel by pixel (``"pixel"``); θ = 0, the plain prediction, is always one of them.
 
 Conventions (:mod:`doduo.conventions`): (x, y), pixel centres at integers; the turn maps a target
 pixel q to ``c + A (q - c)`` with ``c`` the image centre and ``A`` the rotation by θ (counter-clockwise
@@ -78,13 +79,22 @@ def unrotate(fwd: FlowResult, bwd: FlowResult, angle: float) -> tuple[FlowResult
                                                                                                       matching=None, candidate_mask=None)
 
 
-def most_confident(results: Sequence[FlowResult]) -> FlowResult:
-    """Per pixel, the flow, confidence and visibility of the judged result most confident there.
+ROTATION_CHOICES = ("image", "pixel")
+
+
+def most_confident(results: Sequence[FlowResult], per: str = "image") -> FlowResult:
+    """The flow, confidence and visibility of the judged result most confident over each image (``per="image"``:
+    the highest mean confidence; ties: the earliest) or at each pixel (``per="pixel"``).
 
     The first result (the plain prediction) lends the rest (coarse flow, peak probability, sizes).
     """
+    if per not in ROTATION_CHOICES:
+        raise ValueError(f"rotation_choice must be one of {', '.join(ROTATION_CHOICES)}, got {per!r}")
     conf = torch.stack([r.confidence for r in results])  # [K, B, H, W]
-    best = conf.argmax(0)  # [B, H, W]
+    if per == "image":
+        best = conf.flatten(2).mean(-1).argmax(0)[:, None, None].expand(conf.shape[1:])  # [B, H, W]: one per image
+    else:
+        best = conf.argmax(0)  # [B, H, W]
     flow = torch.stack([r.flow for r in results]).gather(0, best[None, :, None].expand(1, -1, 2, -1, -1))[0]
     visible = torch.stack([r.visible for r in results]).gather(0, best[None])[0]
     return replace(results[0], flow=flow, confidence=conf.gather(0, best[None])[0], visible=visible)
