@@ -35,6 +35,7 @@ RUN = {
     "benchmarks/performance/bench_refine.py": "test_bench_large_and_refine_run",
     "benchmarks/performance/bench_speed.py": "test_bench_speed_runs_and_reports_ratios",
     "benchmarks/refinement/select_refinement.py": "test_select_refinement_runs",
+    "benchmarks/rotation/select_test_rotations.py": "test_select_test_rotations_runs",
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
 }
@@ -52,6 +53,8 @@ EXEMPT = {
                                                  "tiny size",
     "benchmarks/training/bench_amp.py": "no main: a one-off measurement that trains the default config on its videos",
     "benchmarks/performance/dense_reference.py": "no main: a module of bench_speed.py (run by its test, 'authors')",
+    "benchmarks/performance/alternated.py": "no main: the timing helper of int8_check.py (run by its test), "
+                                            "onnxruntime_check.py and compile_check.py",
 }
 
 
@@ -163,11 +166,22 @@ def test_int8_check_runs():
 
 
 def test_candidate_recall_runs(tmp_path):
-    run("benchmarks/candidate_recall/candidate_recall.py", "--pairs", "1", "--ratios", "0.1", "--json", str(tmp_path / "r.json"))
+    run("benchmarks/candidate_recall/candidate_recall.py", "--pairs", "1", "--ratios", "0.1", "--kinds", "shift",
+        "rotation <= 90 deg", "--rotated-target", "--json", str(tmp_path / "r.json"))
     r = json.loads((tmp_path / "r.json").read_text())
     assert r["pairs"] == 1 and r["backbone"] == "dinov2_vits14"
     recalls = [v["0.1"] for v in r["recall_within_1_cell"].values()]
     assert recalls and all(0 < x <= 1 for x in recalls) and r["recall_within_1_cell"]["shift"]["0.1"] > 0.9
+    plain, widened = r["recall_within_1_cell"]["rotation <= 90 deg"]["0.1"], r["recall_within_1_cell_rotated_target"]["rotation <= 90 deg"]["0.1"]
+    assert widened > plain + 0.1  # the target's four rotations offer the turned cells (this seeded pair: 0.55 -> 0.89)
+
+
+def test_select_test_rotations_runs(tmp_path):
+    run("benchmarks/rotation/select_test_rotations.py", "--pairs", "1", "--selection-pairs", "2", "--size", "64", "96",
+        "--candidates", "1", "4", "--json", str(tmp_path / "s.json"))
+    r = json.loads((tmp_path / "s.json").read_text())
+    assert set(r["candidates"]) == {"1", "4"} and r["selected"] in (1, 4) and r["choice"] == "image"
+    assert all(v["rotated_epe"] > 0 and v["score"] > 0 for v in r["candidates"].values())
 
 
 def test_select_refinement_runs(tmp_path):

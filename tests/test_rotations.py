@@ -65,18 +65,18 @@ def test_most_confident_chooses_per_pixel():
 
 
 def test_a_45_degree_roll_is_found_with_eight_rotations():
-    img = cv2.resize(coffee(), (320, 256), interpolation=cv2.INTER_AREA)
-    m = cv2.getRotationMatrix2D((159.5, 127.5), 45.0, 1.0)  # source -> target, about the centre
-    target = cv2.warpAffine(img, m, (320, 256), flags=cv2.INTER_LINEAR)
-    ys, xs = np.mgrid[48:208:8, 64:256:8]
+    img = cv2.resize(coffee(), (240, 192), interpolation=cv2.INTER_AREA)
+    m = cv2.getRotationMatrix2D((119.5, 95.5), 45.0, 1.0)  # source -> target, about the centre
+    target = cv2.warpAffine(img, m, (240, 192), flags=cv2.INTER_LINEAR)
+    ys, xs = np.mgrid[36:156:6, 48:192:6]
     pts = np.stack([xs.ravel(), ys.ravel()], -1).astype(np.float32)
     truth = pts @ m[:, :2].T + m[:, 2]
-    inside = np.all((truth >= 2) & (truth <= [317, 253]), 1)
+    inside = np.all((truth >= 2) & (truth <= [237, 189]), 1)
     pts, truth = pts[inside], truth[inside]
     plain, turned = doduo.load(), doduo.load(test_rotations=8)
     err = {name: np.linalg.norm(model.match(img, target, pts).points.numpy() - truth, axis=1)
            for name, model in (("plain", plain), ("turned", turned))}
     assert (err["turned"] < 4).mean() > 0.7 and (err["turned"] < 4).mean() > (err["plain"] < 4).mean() + 0.3
     res = turned.predict(img, target)
-    assert res.flow.shape == (1, 2, 256, 320) and res.confidence.shape == (1, 256, 320) and res.visible.dtype == torch.bool
+    assert res.flow.shape == (1, 2, 192, 240) and res.confidence.shape == (1, 192, 240) and res.visible.dtype == torch.bool
     torch.testing.assert_close(turned.flow(img, target), res.flow)

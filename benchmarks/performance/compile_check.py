@@ -9,6 +9,8 @@ import time
 
 import torch
 
+from alternated import best_alternated  # beside this script
+
 import doduo
 from doduo.io import normalize
 
@@ -32,12 +34,7 @@ def main() -> None:
         ref, out = eager(), compiled_fn()
         print(f"first calls (compile included): {time.perf_counter() - t:.1f} s; "
               f"max |flow difference| {float((ref - out).abs().max()):.2e} px")
-        best = {"eager": float("inf"), "compiled": float("inf")}
-        for _ in range(args.rounds):
-            for name, fn in (("eager", eager), ("compiled", compiled_fn)):
-                t = time.perf_counter()
-                fn()
-                best[name] = min(best[name], time.perf_counter() - t)
+        best = best_alternated({"eager": eager, "compiled": compiled_fn}, args.rounds)
     print(f"network pass at 144x256, {args.threads} threads, best of {args.rounds}: eager {best['eager']:.3f} s, "
           f"compiled {best['compiled']:.3f} s ({best['eager'] / best['compiled']:.2f}x)")
 

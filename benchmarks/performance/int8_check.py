@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import time
 import warnings
 from pathlib import Path
 
@@ -16,6 +15,8 @@ import cv2
 import numpy as np
 import torch
 from torch.ao.quantization import quantize_dynamic
+
+from alternated import best_alternated  # beside this script
 
 import doduo
 from doduo.io import normalize
@@ -36,15 +37,6 @@ def frames(size: tuple[int, int], gap: int) -> torch.Tensor:
     if len(out) < 2:
         return torch.rand(2, 3, *size, generator=torch.Generator().manual_seed(0))
     return torch.from_numpy(np.stack(out)).permute(0, 3, 1, 2).float() / 255.0
-
-
-def best_time(fn, rounds: int) -> float:
-    best = float("inf")
-    for _ in range(rounds):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def main() -> None:
@@ -81,10 +73,7 @@ def main() -> None:
                  "transformer (1 pair)": {n: (lambda m=m: m.unimatch.transformer(f0, f1)) for n, m in (("float32", net), ("int8", q_net))}}
         print(f"{args.size[1]}x{args.size[0]}, {args.threads} threads, best of {args.rounds} alternated rounds:")
         for part, fns in parts.items():
-            best = {n: float("inf") for n in fns}
-            for _ in range(args.rounds):
-                for n, fn in fns.items():
-                    best[n] = min(best[n], best_time(fn, 1))
+            best = best_alternated(fns, args.rounds)
             print(f"  {part}: float32 {best['float32']:.3f} s, int8 {best['int8']:.3f} s ({best['float32'] / best['int8']:.2f}x)")
     print(f"candidate sets: {100 * float(same):.1f} % of cells identical, {100 * kept:.1f} % of candidates kept; "
           f"flow difference median {float(diff.median()):.2f} px, max {float(diff.max()):.2f} px")

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import torch
+
+from alternated import best_alternated  # beside this script
 
 import doduo
 from doduo.deploy import export_model
@@ -50,12 +51,7 @@ def main() -> None:
         return torch.from_numpy(session.run(["flow"], feeds)[0])
 
     diff = float((eager() - onnx()).abs().max())
-    best = {"eager": float("inf"), "onnxruntime": float("inf")}
-    for _ in range(args.rounds):
-        for name, fn in (("eager", eager), ("onnxruntime", onnx)):
-            t = time.perf_counter()
-            fn()
-            best[name] = min(best[name], time.perf_counter() - t)
+    best = best_alternated({"eager": eager, "onnxruntime": onnx}, args.rounds)
     print(f"network pass (both images, prior included) at {w}x{h}, {args.threads} threads, onnxruntime {ort.__version__}, "
           f"best of {args.rounds} alternated rounds: eager {best['eager']:.3f} s, onnxruntime {best['onnxruntime']:.3f} s "
           f"({best['eager'] / best['onnxruntime']:.2f}x); max |flow difference| {diff:.2e} px")
