@@ -2,8 +2,18 @@
 best round kept (a quiet moment of a shared machine is the closest to its real speed)."""
 from __future__ import annotations
 
+import argparse
 import time
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Optional, Sequence
+
+
+def check_arguments(doc: str, argv: Optional[Sequence[str]] = None) -> argparse.Namespace:
+    """The options every check here takes: --threads (torch CPU threads), --rounds, --size H W (working size)."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--size", type=int, nargs=2, default=(192, 256), metavar=("H", "W"))
+    return ap.parse_args(argv)
 
 
 def best_alternated(contenders: Mapping[str, Callable[[], object]], rounds: int) -> dict[str, float]:

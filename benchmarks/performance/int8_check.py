@@ -6,7 +6,6 @@ candidate cells kept and the largest flow difference, at the tracker's working s
 """
 from __future__ import annotations
 
-import argparse
 import copy
 import warnings
 from pathlib import Path
@@ -16,7 +15,7 @@ import numpy as np
 import torch
 from torch.ao.quantization import quantize_dynamic
 
-from alternated import best_alternated  # beside this script
+from alternated import best_alternated, check_arguments  # beside this script
 
 import doduo
 from doduo.io import normalize
@@ -40,11 +39,7 @@ def frames(size: tuple[int, int], gap: int) -> torch.Tensor:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--size", type=int, nargs=2, default=(192, 256), metavar=("H", "W"))
-    args = ap.parse_args()
+    args = check_arguments(__doc__)
     torch.set_num_threads(args.threads)
     net = doduo.load().net
     with warnings.catch_warnings():  # torch.ao's deprecation notice (torchao is the successor; not installed)

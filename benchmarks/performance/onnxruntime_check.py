@@ -8,13 +8,12 @@ Usage: python benchmarks/performance/onnxruntime_check.py [--threads 2] [--round
 """
 from __future__ import annotations
 
-import argparse
 import tempfile
 from pathlib import Path
 
 import torch
 
-from alternated import best_alternated  # beside this script
+from alternated import best_alternated, check_arguments  # beside this script
 
 import doduo
 from doduo.deploy import export_model
@@ -22,11 +21,7 @@ from doduo.io import normalize
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--rounds", type=int, default=5)
-    ap.add_argument("--size", type=int, nargs=2, default=(192, 256), metavar=("H", "W"))
-    args = ap.parse_args()
+    args = check_arguments(__doc__)
     import onnxruntime as ort
 
     torch.set_num_threads(args.threads)
