@@ -228,13 +228,14 @@ class CorrespondenceModel(nn.Module):
             fwd, bwd = self._predict(a, b, with_mask=True), self._predict(b, a)
         else:
             fwd, bwd = self._predict_bidirectional(a, b)
-        plain = self._judge(fwd, bwd, a, b, both=False)[0]  # the backward result is dropped: not judged
+        ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))  # once, for every hypothesis
+        plain = self._judge(fwd, bwd, ga, gb, both=False)[0]  # the backward result is dropped: not judged
         if self.test_rotations == 1:
             return plain
         turned = []
         for angle in rotation_angles(self.test_rotations)[1:]:
             fwd, bwd = unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
-            turned.append(self._judge(fwd, bwd, a, b, both=False)[0])
+            turned.append(self._judge(fwd, bwd, ga, gb, both=False)[0])
         return most_confident([plain, *turned], self.rotation_choice)
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
@@ -316,12 +317,11 @@ class CorrespondenceModel(nn.Module):
         cal = self.confidence_calibration
         return MatchResult(points=p + f, confidence=cal.confidence(cues)[0].clamp(0, 1).cpu(), visible=cal.visible(cues)[0].cpu())
 
-    def _judge(self, fwd: FlowResult, bwd: FlowResult, a: torch.Tensor, b: torch.Tensor,
-               both: bool = True) -> tuple[FlowResult, FlowResult]:
+    def _judge(self, fwd: FlowResult, bwd: FlowResult, ga: Grey, gb: Grey, both: bool = True) -> tuple[FlowResult, FlowResult]:
         """``fwd`` (a -> b) and ``bwd`` (b -> a), input-size results, with their confidence and visibility
-        set (``fwd``'s only when not ``both``)."""
+        set (``fwd``'s only when not ``both``); ``ga``, ``gb``: :func:`~doduo.confidence.normalised_grey` of
+        the images, on the results' device (callers judging several results of one image compute it once)."""
         cal = self.confidence_calibration
-        ga, gb = normalised_grey(a.to(fwd.flow.device)), normalised_grey(b.to(fwd.flow.device))
         for res, other, src, dst in ((fwd, bwd, ga, gb), (bwd, fwd, gb, ga))[:2 if both else 1]:
             cues = self._cues(res, other, src, dst)
             res.confidence, res.visible = cal.confidence(cues), cal.visible(cues)
@@ -336,7 +336,8 @@ class CorrespondenceModel(nn.Module):
         results also carry their ``matching``.
         """
         a, b = to_pair(src, dst)
-        return self._judge(*self._predict_bidirectional(a, b), a, b)
+        fwd, bwd = self._predict_bidirectional(a, b)
+        return self._judge(fwd, bwd, *(normalised_grey(x.to(fwd.flow.device)) for x in (a, b)))
 
     def _predict_bidirectional(self, a: torch.Tensor, b: torch.Tensor) -> tuple[FlowResult, FlowResult]:
         """Both directions of input-size batches ``a``, ``b`` [B, 3, H, W], through the stage, without the confidence."""
@@ -359,8 +360,11 @@ class CorrespondenceModel(nn.Module):
         """
         q = single_pair(to_batch(query), "predict_frames_bidirectional")
         seen = self._checked_frames(frames, q, "predict_frames_bidirectional")
+        grey_q = None
         for fwd, bwd in self._predict_frames_bidirectional(q, iter(seen)):
-            yield self._judge(fwd, bwd, q, seen.pop())
+            if grey_q is None:  # the query's grey levels, once
+                grey_q = normalised_grey(q.to(fwd.flow.device))
+            yield self._judge(fwd, bwd, grey_q, normalised_grey(seen.pop().to(fwd.flow.device)))
 
     @staticmethod
     def _checked_frames(frames: Iterable[ImageLike], q: torch.Tensor, what: str) -> Remembered[torch.Tensor]:
@@ -406,7 +410,7 @@ class CorrespondenceModel(nn.Module):
         and runs :meth:`match` back per frame; Doduo overrides it with one network pass per pair. A model
         with a refinement stage takes both from its frames path (:meth:`_judged_frames`).
         """
-        if self.refiner is not None and self.test_rotations == 1:
+        if self._frames_path_matches:
             yield from self._judged_frames(query, frames, points)
             return
         seen = Remembered(frames)
@@ -422,11 +426,17 @@ class CorrespondenceModel(nn.Module):
     def match_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[MatchResult]:
         """:meth:`match` of ``points`` of ``query`` into every frame, in order (models reuse per-image work;
         a refinement stage's frames path gives the backward flow, a cue of the confidence, in the same pass)."""
-        if self.refiner is not None and self.test_rotations == 1:
+        if self._frames_path_matches:
             yield from (there for there, _ in self._judged_frames(query, frames, points))
             return
         for frame in frames:  # each through match (with test_rotations: the turned targets too)
             yield self.match(query, frame, points)
+
+    @property
+    def _frames_path_matches(self) -> bool:
+        """The frames paths' matches come from :meth:`_judged_frames` (a refinement stage, no test-time
+        rotations: those go through :meth:`match` per frame)."""
+        return self.refiner is not None and self.test_rotations == 1
 
     @torch.no_grad()
     def _judged_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[tuple[MatchResult, MatchResult]]:

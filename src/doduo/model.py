@@ -174,7 +174,7 @@ class DoduoModel(CorrespondenceModel):
         ``align_corners=False`` is bilinear sampling of the coarse flow with border clamping). With a
         refinement stage: the refined dense flow's (the generic path).
         """
-        if self.refiner is not None or self.test_rotations > 1:
+        if self._beyond_network:
             return super()._match_pair(a, b, p)
         return next(self._match_iter(a, iter([b]), p))
 
@@ -202,7 +202,7 @@ class DoduoModel(CorrespondenceModel):
         The query image's CNN features and semantic tokens are computed once; target frames run
         in batches of ``frame_batch``. Yields one :class:`MatchResult` per frame, in order.
         """
-        if self.refiner is not None or self.test_rotations > 1:  # the dense flow's matches (the generic path)
+        if self._beyond_network:  # the dense flow's matches (the generic path)
             yield from super().match_frames(query, frames, points)
             return
         q = single_pair(to_batch(query), "match_frames")
@@ -220,7 +220,7 @@ class DoduoModel(CorrespondenceModel):
         come from one transformer pass (it is symmetric in its two inputs), where the separate
         backward :meth:`match` would encode both images again and rerun the transformer.
         """
-        if self.refiner is not None or self.test_rotations > 1:  # the dense flow's matches (the generic path)
+        if self._beyond_network:  # the dense flow's matches (the generic path)
             yield from super().match_frames_with_backward(query, frames, points)
             return
         q = single_pair(to_batch(query), "match_frames_with_backward")
@@ -232,7 +232,13 @@ class DoduoModel(CorrespondenceModel):
     def matches_from_coarse_flow(self) -> bool:
         """The sparse path samples the 1/8 flow, unless a learned upsampler or a refinement stage makes the
         dense flow differ from it (then it needs the dense flow)."""
-        return self.net.upsampler is None and self.refiner is None and self.test_rotations == 1
+        return self.net.upsampler is None and not self._beyond_network
+
+    @property
+    def _beyond_network(self) -> bool:
+        """The returned flow is more than the network's (a refinement stage, test-time rotations): the sparse
+        paths then sample the dense flow (the generic paths) instead of the network's grid."""
+        return self.refiner is not None or self.test_rotations > 1
 
     def _match_iter(self, q01: torch.Tensor, frames: Iterator[torch.Tensor], p: torch.Tensor, backward: bool = False) -> Iterator:
         """Matches of ``p`` [N, 2] of query ``q01`` [1, 3, H, W] in each frame: one pass per frame for both
