@@ -6,7 +6,7 @@ import pytest
 
 from fakes import FixedFlowModel
 
-from doduo.articulation import articulation_from_flow, articulation_from_rgbd, joint_errors
+from doduo.articulation import DEFAULT_THRESHOLD, articulation_from_flow, articulation_from_rgbd, joint_errors
 from doduo.articulation.benchmark import format_tables, run_method, summarize
 from doduo.articulation.depth_files import read_depth, read_mask, write_depth_png, write_sample
 from doduo.articulation.rendered_pairs import make_samples, true_flow, visibility
@@ -105,6 +105,7 @@ def test_cli_estimate_writes_json_and_png(tmp_path, samples):
     assert rc == 0
     out = json.loads((tmp_path / "out" / "articulation.json").read_text())
     assert out["type"] == "static" and out["num_inliers"] > 50 and np.isfinite(out["pivot"]).all()
+    assert out["threshold_m"] == DEFAULT_THRESHOLD  # not given: the library's default, resolved at run time
     assert (tmp_path / "out" / "articulation.png").is_file()
     assert main(["articulation", "--src", str(folder / "src.png"), str(folder / "src_depth.png")]) == 1  # missing args
 

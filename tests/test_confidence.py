@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import doduo
-from doduo.confidence import (CUES, GENERIC_CUES, Calibration, dense_cues, normalised_grey, pixel_cues, point_cues,
+from doduo.confidence import (CUES, _box_mean, GENERIC_CUES, Calibration, dense_cues, normalised_grey, pixel_cues, point_cues,
                               shipped_calibration)
 from doduo.conventions import coords_grid, sample
 
@@ -59,6 +59,10 @@ def test_normalised_grey_is_the_windowed_mean_and_spread():
     grey = normalised_grey(a)
     torch.testing.assert_close(grey.spread, spread, atol=1e-5, rtol=0)
     torch.testing.assert_close(grey.levels, ((g - mean) / (spread + 0.02)).clamp(-3, 3), atol=1e-3, rtol=0)
+    both = torch.cat([g, g * g], 1)  # OpenCV's box filter on the CPU, torch's pooling elsewhere (here: float64)
+    torch.testing.assert_close(_box_mean(both.double()).float(), _box_mean(both), atol=1e-6, rtol=0)
+    torch.testing.assert_close(_box_mean(both), torch.nn.functional.avg_pool2d(both, 7, 1, 3, count_include_pad=False),
+                               atol=1e-6, rtol=0)
 
 
 def test_cues_measure_what_they_name():

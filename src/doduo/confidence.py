@@ -29,6 +29,8 @@ from importlib import resources
 from pathlib import Path
 from typing import NamedTuple, Optional, Sequence
 
+import cv2
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -143,12 +145,24 @@ def normalised_grey(images: torch.Tensor) -> Grey:
 def _box_mean(x: torch.Tensor) -> torch.Tensor:
     """The mean of ``x`` [B, C, H, W] over a ``_WINDOW`` square around each pixel, cut at the border.
 
-    Two 1-D passes (rows, then columns): the same values as a 2-D ``avg_pool2d`` with
-    ``count_include_pad=False`` (the window's count factorises), about 4x faster on a CPU.
+    On the CPU: OpenCV's box filter (window sums, zeros outside) divided by the in-image window counts,
+    about 9x faster than torch's pooling; elsewhere two 1-D ``avg_pool2d`` passes with
+    ``count_include_pad=False``. The same values either way, to float rounding (tests/test_confidence.py).
     """
     pad = _WINDOW // 2
-    x = F.avg_pool2d(x, (1, _WINDOW), 1, (0, pad), count_include_pad=False)
-    return F.avg_pool2d(x, (_WINDOW, 1), 1, (pad, 0), count_include_pad=False)
+    if x.device.type != "cpu" or x.dtype != torch.float32:
+        x = F.avg_pool2d(x, (1, _WINDOW), 1, (0, pad), count_include_pad=False)
+        return F.avg_pool2d(x, (_WINDOW, 1), 1, (pad, 0), count_include_pad=False)
+    b, c, h, w = x.shape
+
+    def counts(n: int) -> np.ndarray:  # [n] pixels of each window along a side of n pixels
+        i = np.arange(n)
+        return (np.minimum(i + pad, n - 1) - np.maximum(i - pad, 0) + 1).astype(np.float32)
+
+    inverse = 1.0 / np.outer(counts(h), counts(w))  # [H, W]
+    planes = x.detach().reshape(b * c, h, w).contiguous().numpy()
+    sums = [cv2.boxFilter(p, -1, (_WINDOW, _WINDOW), normalize=False, borderType=cv2.BORDER_CONSTANT) for p in planes]
+    return torch.from_numpy(np.stack(sums) * inverse).view(b, c, h, w)
 
 
 def _cues(fb: torch.Tensor, outside: torch.Tensor, photo: torch.Tensor, spread: torch.Tensor, flow_norm: torch.Tensor,

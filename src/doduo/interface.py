@@ -26,7 +26,7 @@ from .conventions import nearest_pixel, sample
 from .io import ImageLike, to_batch, to_pair
 from .lookahead import Remembered
 from .refine import Refiner, refine_result
-from .rotations import most_confident, rotate_image, rotation_angles, unrotate
+from .rotations import best_image, check_gate, gate_pixels, most_confident, plain_is_sure, rotate_image, rotation_angles, unrotate
 from .results import FlowResult, MatchResult, sample_judgement
 
 DEFAULT_MAX_PIXELS = 1 << 19  # working pixels of models made by doduo.load (524,288: 854x480 runs as is)
@@ -116,11 +116,14 @@ class CorrespondenceModel(nn.Module):
         self.refine_max_side: Optional[int] = None  # bound on the refinement's longer side (None: the input's)
         self.test_rotations = 1  # targets tried at this many rotations, most confident kept (doduo.rotations)
         self.rotation_choice = "image"  # ... over the whole image, or "pixel" by pixel
+        self.rotation_gate: Optional[float] = None  # turns tried only for images less sure than this (None: always)
+        self.rotation_margin = 0.0  # a turned hypothesis must beat the plain one's confidence by more than this
         self.train(False)  # an inference model: eval mode until a caller asks otherwise
 
     def extra_repr(self) -> str:
         stage = "" if self.refiner is None else f", refiner={self.refiner}, refine_max_side={self.refine_max_side}"
         stage += f", test_rotations={self.test_rotations}" if self.test_rotations > 1 else ""
+        stage += f", rotation_gate={self.rotation_gate}, rotation_margin={self.rotation_margin}" if self.rotation_gate is not None else ""
         return (f"name={self.name!r}, multiple={self.multiple}, resolution={self.resolution}, max_side={self.max_side}, "
                 f"max_pixels={self.max_pixels}, device={self.device}{stage}")
 
@@ -218,8 +221,8 @@ class CorrespondenceModel(nn.Module):
 
         The confidence needs the backward flow too (one batched pass for Doduo); ``with_confidence=False``
         skips it (``confidence`` and ``visible`` are then None), as :meth:`flow` does. With
-        ``test_rotations`` > 1 the target is also tried turned (:mod:`doduo.rotations`: each pixel keeps
-        the most confident hypothesis; the confidence is then always computed, since it chooses).
+        ``test_rotations`` > 1 the target is also tried turned (:mod:`doduo.rotations`: the most confident
+        hypothesis is kept), unless the ``rotation_gate`` finds the plain prediction sure.
         """
         if not with_confidence and self.test_rotations == 1:
             return self._predict(src, dst, with_mask)
@@ -229,14 +232,41 @@ class CorrespondenceModel(nn.Module):
         else:
             fwd, bwd = self._predict_bidirectional(a, b)
         ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))  # once, for every hypothesis
-        plain = self._judge(fwd, bwd, ga, gb, both=False)[0]  # the backward result is dropped: not judged
-        if self.test_rotations == 1:
-            return plain
-        turned = []
-        for angle in rotation_angles(self.test_rotations)[1:]:
-            fwd, bwd = unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
-            turned.append(self._judge(fwd, bwd, ga, gb, both=False)[0])
-        return most_confident([plain, *turned], self.rotation_choice)
+        if self.test_rotations > 1 and not self._sure(fwd, bwd, ga, gb).all():
+            hypotheses = [(fwd, bwd), *self._turned(a, b)]
+            judged = [self._judge(f, back, ga, gb, both=False)[0] for f, back in hypotheses]  # backward results: not judged
+            return most_confident(judged, self.rotation_choice, self.rotation_gate, self.rotation_margin)
+        if not with_confidence:  # the gate found the plain prediction sure: the flow needs no judgement
+            return fwd
+        return self._judge(fwd, bwd, ga, gb, both=False)[0]  # the backward result is dropped: not judged
+
+    def _sure(self, fwd: FlowResult, bwd: FlowResult, ga: Grey, gb: Grey) -> torch.Tensor:
+        """``[B]`` bool: the gate (``rotation_gate``) finds the plain results ``fwd`` (``bwd``: their backward
+        results; ``ga``, ``gb``: the images' grey levels) sure, judging them at the gate's pixels only
+        (:func:`doduo.rotations.gate_confidence` of the dense judgement, to float rounding)."""
+        check_gate(self.rotation_gate, self.rotation_margin)
+        if self.rotation_gate is None:
+            return torch.zeros(fwd.flow.shape[0], dtype=torch.bool)
+        b, _, h, w = fwd.flow.shape
+        pixels = gate_pixels(h, w).to(fwd.flow.device)[None].expand(b, -1, -1)  # [B, N, 2]
+        conf = self.confidence_calibration.confidence(self._cues(fwd, bwd, ga, gb, pixels))  # [B, N]
+        return plain_is_sure(conf.mean(-1), self.rotation_gate).cpu()
+
+    def _turned(self, a: torch.Tensor, b: torch.Tensor) -> list[tuple[FlowResult, FlowResult]]:
+        """``(forward, backward)`` unjudged results of ``a`` -> ``b`` turned by each angle of ``test_rotations``
+        but 0, mapped into ``b``'s own pixels (:func:`doduo.rotations.unrotate`)."""
+        return [unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
+                for angle in rotation_angles(self.test_rotations)[1:]]
+
+    @torch.no_grad()
+    def rotation_hypotheses(self, src: ImageLike, dst: ImageLike) -> list[FlowResult]:
+        """Every hypothesis :meth:`predict` chooses among with ``test_rotations`` = N (gate or not): the plain
+        prediction, then the target turned by 360/N, 2·360/N, ... degrees, each judged on the original pair and
+        in the target's own pixels (for :func:`doduo.rotations.most_confident`, or to inspect them)."""
+        a, b = to_pair(src, dst)
+        fwd, bwd = self._predict_bidirectional(a, b)
+        ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))
+        return [self._judge(f, back, ga, gb, both=False)[0] for f, back in [(fwd, bwd), *self._turned(a, b)]]
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""
@@ -356,7 +386,8 @@ class CorrespondenceModel(nn.Module):
         """:meth:`predict_bidirectional` of ``query`` with every frame, in order (models reuse the query's work).
 
         Yields ``(forward, backward)`` per frame: query -> frame and frame -> query, in input pixels,
-        each with its confidence.
+        each with its confidence. No test-time rotations here (each frame's plain prediction, both ways);
+        :meth:`match_frames_with_backward` and :meth:`predict` try them.
         """
         q = single_pair(to_batch(query), "predict_frames_bidirectional")
         seen = self._checked_frames(frames, q, "predict_frames_bidirectional")
@@ -434,17 +465,18 @@ class CorrespondenceModel(nn.Module):
 
     @property
     def _frames_path_matches(self) -> bool:
-        """The frames paths' matches come from :meth:`_judged_frames` (a refinement stage, no test-time
-        rotations: those go through :meth:`match` per frame)."""
-        return self.refiner is not None and self.test_rotations == 1
+        """The frames paths' matches come from :meth:`_judged_frames` (a refinement stage)."""
+        return self.refiner is not None
 
     @torch.no_grad()
     def _judged_frames(self, query: ImageLike, frames: Iterable[ImageLike], points) -> Iterator[tuple[MatchResult, MatchResult]]:
         """``(forward, backward)`` matches per frame from the frames path (Doduo: the query encoded once, one
         pass per frame for both directions), each judged at its nearest pixel only.
 
-        The same matches as :meth:`predict_frames_bidirectional` then :meth:`match_from`: forward at the
-        points, backward at the forward predictions, clamped to the border.
+        The same matches as :meth:`predict` then :meth:`match_from` per frame: forward at the points, backward
+        at the forward predictions, clamped to the border. With ``test_rotations`` a frame the gate does not
+        find sure is also tried turned, the hypothesis chosen over the whole image (whatever ``rotation_choice``
+        says: the backward matches need one hypothesis).
         """
         q = single_pair(to_batch(query), "match_frames_with_backward")
         p = points_tensor(points, q.shape[-2:])
@@ -453,7 +485,12 @@ class CorrespondenceModel(nn.Module):
         for fwd, bwd in self._predict_frames_bidirectional(q, iter(seen)):
             if grey_q is None:  # the query's grey levels, once
                 grey_q = normalised_grey(q.to(fwd.flow.device))
-            grey_f = normalised_grey(seen.pop().to(fwd.flow.device))
+            frame = seen.pop()
+            grey_f = normalised_grey(frame.to(fwd.flow.device))
+            if self.test_rotations > 1 and not self._sure(fwd, bwd, grey_q, grey_f).all():
+                hypotheses = [(fwd, bwd), *self._turned(q, frame)]
+                judged = [self._judge(f, back, grey_q, grey_f, both=False)[0] for f, back in hypotheses]
+                fwd, bwd = hypotheses[int(best_image(judged, self.rotation_gate, self.rotation_margin)[0])]
             there = self._judged_match(fwd, bwd, grey_q, grey_f, p)
             yield there, self._judged_match(bwd, fwd, grey_f, grey_q, there.points)
 

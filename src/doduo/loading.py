@@ -7,16 +7,18 @@ from typing import Optional
 from .confidence import shipped_calibration
 from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
 from .refine import add_refinement, make_refiner
-from .rotations import rotation_angles
+from .rotations import check_gate, rotation_angles
 from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models
 
 _NAME_DEFAULT = object()  # ``refine`` not given: the registered name's default
 
 
-def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_NAME_DEFAULT, test_rotations: int = 1,
-               **options) -> CorrespondenceModel:
+# options of the model rather than of its builder: the test-time rotations (doduo.rotations), with their defaults
+ROTATION_OPTIONS = {"test_rotations": 1, "rotation_gate": None, "rotation_margin": 0.0}
+
+
+def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_NAME_DEFAULT, **options) -> CorrespondenceModel:
     """See :func:`doduo.load`."""
-    rotation_angles(test_rotations)  # a bad value fails before the model is built
     if name_or_path is None:
         name_or_path = DEFAULT_MODEL
     options.setdefault("max_pixels", DEFAULT_MAX_PIXELS)  # the pixel budget; max_pixels=None or 0 lifts it
@@ -30,6 +32,9 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
     if spec is not None and refiner is not None:  # the network's own working size under refinement (the caller's wins)
         for key, value in spec.refined_options.items():
             options.setdefault(key, value)
+    rotations = {key: options.pop(key, default) for key, default in ROTATION_OPTIONS.items()}
+    rotation_angles(rotations["test_rotations"])  # bad values fail before the model is built
+    check_gate(rotations["rotation_gate"], rotations["rotation_margin"])
     if registered:
         model = build(str(name_or_path), device=device, **options)
     else:
@@ -38,7 +43,8 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
         model = model_from_file(name_or_path, device=device, **options)
     if refiner is not None:
         add_refinement(model, refine)
-    model.test_rotations = test_rotations
+    for key, value in rotations.items():
+        setattr(model, key, value)
     if registered:  # the confidence's calibration fitted for this model (weights files: the generic one)
         model.calibration = shipped_calibration(model.name)
     return model

@@ -112,7 +112,9 @@ class DoduoModel(CorrespondenceModel):
         h, w = a.shape[-2:]
         size = self.plan(h, w)
         a, b = self._resize(a, size).to(self.device), self._resize(b, size).to(self.device)
-        return self._both_ways(self._encode(a), self._encode(b), (h, w), size)
+        both = self._encode(torch.cat([a, b], 0))  # one encoder batch, as predict_batch
+        n = a.shape[0]
+        return self._both_ways(both.take(0, n), both.take(n, 2 * n), (h, w), size)
 
     def _both_ways(self, sa: ImageState, sb: ImageState, hw: tuple[int, int], size: tuple[int, int]) -> tuple[FlowResult, FlowResult]:
         """Forward and backward results of two encoded images at working ``size``, in input pixels of size ``hw``."""

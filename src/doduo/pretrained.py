@@ -22,6 +22,10 @@ DEFAULT_SOURCE = BundledFile(DEFAULT_WEIGHTS)
 # (at most 512), the prior on the 1/16 grid; the network finds the large displacement at this size, DIS
 # makes it pixel-precise at the input size
 DEFAULT_NETWORK_SIZE = {"max_side": GrowingSide(256, 0.25, 512), "prior_stride": 16}
+# the refined default's test-time rotations (docs/training.md, "Gated test-time rotations"): the target also
+# tried turned every 45 degrees, but only for an image whose plain mean confidence is below 0.1, and a turned
+# answer kept only when its mean confidence is higher by more than 0.1
+DEFAULT_ROTATIONS = {"test_rotations": 8, "rotation_gate": 0.1, "rotation_margin": 0.1}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
@@ -66,7 +70,7 @@ def weights_file(name: str) -> Optional[Path]:
 @register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior, "
                 "its flow refined by OpenCV DIS",
                 weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis",
-                refined_options=DEFAULT_NETWORK_SIZE)
+                refined_options=DEFAULT_NETWORK_SIZE | DEFAULT_ROTATIONS)
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = DEFAULT_SOURCE.locate()

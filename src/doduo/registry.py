@@ -132,9 +132,10 @@ class ModelSpec(Spec):
         options: builder options this name fixes (e.g. which backbone).
         prior: the backbone whose weights the model also needs (named in listings), if any.
         refine: the refinement :func:`doduo.load` applies by default (:mod:`doduo.refine`), if any.
-        refined_options: builder options that apply when a refinement stage runs, unless the caller
-            sets them: the network's own working size (``max_side``, ``prior_stride``), since the
-            refinement makes the flow pixel-precise at the output size.
+        refined_options: options that apply when a refinement stage runs, unless the caller sets them:
+            the network's own working size (``max_side``, ``prior_stride``: the refinement makes the flow
+            pixel-precise at the output size) and the test-time rotations chosen for the refined model
+            (``test_rotations``, ``rotation_gate``, ``rotation_margin``, which :func:`doduo.load` sets on the model).
     """
 
     options: dict = field(default_factory=dict)

@@ -7,7 +7,10 @@ between the source and the target turned by θ about its centre (the same canvas
 flows are mapped back into the target's own pixels (:func:`unrotate`), each hypothesis is judged by the
 model's calibrated confidence on the original pair (:mod:`doduo.confidence`), and the model keeps the
 hypothesis it is most confident in — over the whole image (``rotation_choice="image"``: the highest mean
-confidence) or pixel by pixel (``"pixel"``); θ = 0, the plain prediction, is always one of them.
+confidence) or pixel by pixel (``"pixel"``); θ = 0, the plain prediction, is always one of them. A gate
+(``rotation_gate``) keeps the plain prediction of an image it is sure of (its mean confidence at every 8th
+pixel, :func:`gate_confidence`, at least the gate) without trying the turns, and a margin (``rotation_margin``) asks a turned hypothesis to beat the plain one
+by more than that.
 
 Conventions (:mod:`doduo.conventions`): (x, y), pixel centres at integers; the turn maps a target
 pixel q to ``c + A (q - c)`` with ``c`` the image centre and ``A`` the rotation by θ (counter-clockwise
@@ -16,12 +19,13 @@ on screen for θ > 0, image y pointing down).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import replace
-from typing import Sequence
+from typing import Optional, Sequence
 
 import torch
 
-from .conventions import coords_grid, sample
+from .conventions import coords_grid, full_to_low_coords, low_to_full_coords, sample
 from .results import FlowResult
 
 
@@ -57,8 +61,8 @@ def unrotate(fwd: FlowResult, bwd: FlowResult, angle: float) -> tuple[FlowResult
 
     Forward: a source pixel p lands at q' = p + f(p) in the turned target, at ``turn(q', -angle)`` in the
     target. Backward: a target pixel q is at q' = ``turn(q, angle)`` in the turned target, whose backward
-    flow sends it to q' + b(q') (bilinear, border-clamped). The coarse flow (grid cells of the source) is
-    mapped as the forward flow; the rest (peak probability, sizes) is kept.
+    flow sends it to q' + b(q') (bilinear, border-clamped). The coarse flows (grid cells) are mapped the same
+    way, at the cells' centres; the rest (peak probability, sizes) is kept.
     """
     b, _, h, w = fwd.flow.shape
     p = coords_grid(b, h, w, fwd.flow.device).flatten(2).transpose(1, 2)  # [B, HW, 2]
@@ -67,34 +71,97 @@ def unrotate(fwd: FlowResult, bwd: FlowResult, angle: float) -> tuple[FlowResult
     q_turned = _turn(p, angle, (h, w))  # [B, HW, 2] target pixels in the turned target
     back = q_turned + sample(bwd.flow.float(), q_turned, padding="border") - p
     back = back.transpose(1, 2).reshape(b, 2, h, w)
-    coarse = fwd.coarse_flow
-    if coarse is not None:
-        ch, cw = coarse.shape[-2:]
-        sx, sy = fwd.stride
-        cells = coords_grid(b, ch, cw, coarse.device).flatten(2).transpose(1, 2)  # [B, hw, 2] cell indices
-        centres = (cells + 0.5) * cells.new_tensor([sx, sy]) - 0.5  # [B, hw, 2] input pixels
-        c = coarse.float().flatten(2).transpose(1, 2)
+    coarse = back_coarse = None
+    if fwd.coarse_flow is not None:
+        ch, cw = fwd.coarse_flow.shape[-2:]
+        stride = fwd.coarse_flow.new_tensor([float(fwd.stride[0]), float(fwd.stride[1])])
+        cells = coords_grid(b, ch, cw, fwd.coarse_flow.device).flatten(2).transpose(1, 2)  # [B, hw, 2] cell indices
+        centres = low_to_full_coords(cells, stride)  # [B, hw, 2] input pixels
+        c = fwd.coarse_flow.float().flatten(2).transpose(1, 2)
         coarse = (_turn(centres + c, -angle, (h, w)) - centres).transpose(1, 2).reshape(b, 2, ch, cw)
-    return replace(fwd, flow=flow, coarse_flow=coarse, matching=None, candidate_mask=None), replace(bwd, flow=back, coarse_flow=None,
-                                                                                                      matching=None, candidate_mask=None)
+    if bwd.coarse_flow is not None:  # a target cell's centre q sits at q' = turn(q) in the turned target's grid
+        ch, cw = bwd.coarse_flow.shape[-2:]
+        stride = bwd.coarse_flow.new_tensor([float(bwd.stride[0]), float(bwd.stride[1])])
+        cells = coords_grid(b, ch, cw, bwd.coarse_flow.device).flatten(2).transpose(1, 2)  # [B, hw, 2]
+        centres = low_to_full_coords(cells, stride)  # [B, hw, 2] input pixels of the target
+        turned = _turn(centres, angle, (h, w))  # [B, hw, 2]
+        c = sample(bwd.coarse_flow.float(), full_to_low_coords(turned, stride), padding="border")  # [B, hw, 2]
+        back_coarse = (turned + c - centres).transpose(1, 2).reshape(b, 2, ch, cw)
+    return (replace(fwd, flow=flow, coarse_flow=coarse, matching=None, candidate_mask=None),
+            replace(bwd, flow=back, coarse_flow=back_coarse, matching=None, candidate_mask=None))
 
 
 ROTATION_CHOICES = ("image", "pixel")
 
 
-def most_confident(results: Sequence[FlowResult], per: str = "image") -> FlowResult:
+def most_confident(results: Sequence[FlowResult], per: str = "image", gate: Optional[float] = None,
+                   margin: float = 0.0) -> FlowResult:
     """The flow, confidence and visibility of the judged result most confident over each image (``per="image"``:
     the highest mean confidence; ties: the earliest) or at each pixel (``per="pixel"``).
 
-    The first result (the plain prediction) lends the rest (coarse flow, peak probability, sizes).
+    The first result is the plain prediction: it lends the rest (coarse flow, peak probability, sizes), an
+    image keeps it whole when its :func:`gate_confidence` is at least ``gate`` (None: no gate), and a turned
+    hypothesis replaces it only where its confidence (mean or per pixel, as ``per``) exceeds the plain one's
+    by more than ``margin``.
     """
     if per not in ROTATION_CHOICES:
         raise ValueError(f"rotation_choice must be one of {', '.join(ROTATION_CHOICES)}, got {per!r}")
     conf = torch.stack([r.confidence for r in results])  # [K, B, H, W]
     if per == "image":
-        best = conf.flatten(2).mean(-1).argmax(0)[:, None, None].expand(conf.shape[1:])  # [B, H, W]: one per image
+        best = best_image(results, gate, margin)[:, None, None].expand(conf.shape[1:])  # [B, H, W]
     else:
-        best = conf.argmax(0)  # [B, H, W]
+        handicap = torch.zeros(len(results), 1, 1, 1, dtype=conf.dtype, device=conf.device)
+        handicap[1:] = margin  # a turned hypothesis must beat the plain one by more than the margin
+        best = (conf - handicap).argmax(0)  # [B, H, W]
+        sure = plain_is_sure(gate_confidence(results[0].confidence), gate)  # [B]
+        best = torch.where(sure[:, None, None], torch.zeros_like(best), best)
     flow = torch.stack([r.flow for r in results]).gather(0, best[None, :, None].expand(1, -1, 2, -1, -1))[0]
     visible = torch.stack([r.visible for r in results]).gather(0, best[None])[0]
     return replace(results[0], flow=flow, confidence=conf.gather(0, best[None])[0], visible=visible)
+
+
+def best_image(results: Sequence[FlowResult], gate: Optional[float] = None, margin: float = 0.0) -> torch.Tensor:
+    """``[B]`` long: the index of the judged result chosen for each image by :func:`most_confident`'s
+    whole-image rule (the highest mean confidence, the turned ones handicapped by ``margin``; ties: the
+    earliest; 0 where the gate finds the plain prediction sure)."""
+    means = torch.stack([r.confidence.flatten(1).mean(-1) for r in results])  # [K, B]
+    means[1:] -= margin
+    best = means.argmax(0)  # [B]
+    return torch.where(plain_is_sure(gate_confidence(results[0].confidence), gate), torch.zeros_like(best), best)
+
+
+GATE_STRIDE = 8  # the gate reads the plain prediction's confidence at every 8th pixel in x and y
+
+
+def gate_axis(n: int) -> torch.Tensor:
+    """Indices of the pixels the gate reads along a side of ``n`` pixels: every :data:`GATE_STRIDE` th from
+    ``GATE_STRIDE // 2`` (the middle pixel of a shorter side)."""
+    return torch.arange(GATE_STRIDE // 2, n, GATE_STRIDE) if n > GATE_STRIDE // 2 else torch.tensor([n // 2])
+
+
+def gate_pixels(h: int, w: int) -> torch.Tensor:
+    """``[N, 2]`` (x, y) pixel centres the gate reads in an ``h`` x ``w`` image (row-major)."""
+    ys, xs = torch.meshgrid(gate_axis(h).float(), gate_axis(w).float(), indexing="ij")
+    return torch.stack([xs.reshape(-1), ys.reshape(-1)], -1)
+
+
+def gate_confidence(confidence: torch.Tensor) -> torch.Tensor:
+    """``[B]``: the mean of a dense confidence ``[B, H, W]`` at the :func:`gate_pixels` (what the gate compares;
+    paths that judge only some pixels compute the confidence at those pixels and take its mean)."""
+    h, w = confidence.shape[-2:]
+    dev = confidence.device
+    return confidence[:, gate_axis(h).to(dev)][:, :, gate_axis(w).to(dev)].flatten(1).mean(-1)
+
+
+def plain_is_sure(mean_confidence: torch.Tensor, gate: Optional[float]) -> torch.Tensor:
+    """``[B]`` bool: the images whose plain prediction's :func:`gate_confidence` ``[B]`` is at least ``gate``
+    (all False when ``gate`` is None): their turned hypotheses are not needed."""
+    return torch.zeros_like(mean_confidence, dtype=torch.bool) if gate is None else mean_confidence >= gate
+
+
+def check_gate(gate: Optional[float], margin: float) -> None:
+    """A ValueError unless ``gate`` is None or in [0, 1] and ``margin`` is in [0, 1]."""
+    if gate is not None and (not isinstance(gate, numbers.Real) or not 0.0 <= gate <= 1.0):
+        raise ValueError(f"rotation_gate must be None or a mean confidence in [0, 1], got {gate!r}")
+    if not isinstance(margin, numbers.Real) or not 0.0 <= margin <= 1.0:
+        raise ValueError(f"rotation_margin must be a confidence difference in [0, 1], got {margin!r}")

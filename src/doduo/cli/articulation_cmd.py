@@ -26,6 +26,7 @@ def _run_estimate(args: argparse.Namespace) -> int:
         if rgb.shape[:2] != depth.shape:
             raise ValueError(f"--{name}: image {rgb.shape[:2]} and depth {depth.shape} sizes differ; register depth to colour")
     mask = read_mask(args.mask) if args.mask else None
+    joint_threshold(args)
     model = load_model_from_args(args)
     res = articulation_from_rgbd(model, src_rgb, src_depth, dst_rgb, dst_depth, args.intrinsics, mask=mask,
                                  joint=args.joint, stride=args.stride, threshold=args.threshold,
@@ -54,13 +55,13 @@ def _run_render(args: argparse.Namespace) -> int:
 
 
 def add_joint_options(p: argparse.ArgumentParser, joint_default: str) -> None:
-    """--joint, --stride, --threshold, --seed: the joint fit of the estimate and of its benchmark."""
-    from doduo.articulation.rigid import DEFAULT_THRESHOLD
-
+    """--joint, --stride, --threshold, --seed: the joint fit of the estimate and of its benchmark (the commands
+    call :func:`joint_threshold` before using them: the parser does not import the fitting code)."""
     p.add_argument("--joint", default=joint_default,
                    help=f"joint type: auto, revolute, prismatic, static (benchmark: known = the true type, or auto); default {joint_default}")
     p.add_argument("--stride", type=positive_int, default=2, help="source pixels are taken every STRIDE pixels")
-    p.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD, help="RANSAC inlier distance in metres")
+    p.add_argument("--threshold", type=float, default=None,
+                   help="RANSAC inlier distance in metres; default: doduo.articulation.DEFAULT_THRESHOLD (0.03)")
     p.add_argument("--seed", type=int, default=0)
 
 
@@ -85,3 +86,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--size", type=positive_int, default=256)
     r.add_argument("--seed", type=int, default=0)
     r.set_defaults(func=_run_render)
+
+
+def joint_threshold(args: argparse.Namespace) -> argparse.Namespace:
+    """``args`` with ``--threshold`` set to the library's default when it was not given (in place)."""
+    if args.threshold is None:
+        from doduo.articulation.rigid import DEFAULT_THRESHOLD
+
+        args.threshold = DEFAULT_THRESHOLD
+    return args

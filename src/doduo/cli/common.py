@@ -46,6 +46,17 @@ def port(text: str) -> int:
     return v
 
 
+def unit_float(text: str) -> float:
+    """A number in [0, 1] (a confidence, or a difference of confidences)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text}")
+    return v
+
+
 def positive_float(text: str) -> float:
     """A finite float > 0."""
     try:
@@ -96,8 +107,15 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
                    help="input pixels per semantic-prior token of a Doduo network: 8 = one per flow cell (the paper's), "
                         "16 = a grid half as fine (4x fewer tokens); default: the model's own (16 for doduo refined, else 8)")
     g.add_argument("--test-rotations", type=positive_int, default=None, metavar="N",
-                   help="also try the target turned by every 360/N degrees and keep each pixel's most confident answer "
-                        "(4: every 90, 8: every 45; N times the cost); default 1 = none")
+                   help="also try the target turned by every 360/N degrees and keep the most confident answer "
+                        "(4: every 90, 8: every 45; up to N times the cost); 1 = none; default: the model's own "
+                        "(8 for doduo refined, gated at 0.1 with a margin of 0.1; 1 otherwise)")
+    g.add_argument("--rotation-gate", type=unit_float, default=None, metavar="C",
+                   help="with --test-rotations: try the turns only for images whose plain mean confidence is below C "
+                        "(the others cost one prediction); default: the model's own (0.1 for doduo refined, else always)")
+    g.add_argument("--rotation-margin", type=unit_float, default=None, metavar="M",
+                   help="with --test-rotations: a turned answer replaces the plain one only when its mean confidence "
+                        "is higher by more than M; default: the model's own (0.1 for doduo refined, else 0)")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
@@ -116,8 +134,9 @@ def model_options(args: argparse.Namespace) -> dict:
         opts["refine"] = args.refine  # "none" = no refinement (doduo.refine.make_refiner)
     if getattr(args, "prior_stride", None) is not None:
         opts["prior_stride"] = args.prior_stride
-    if getattr(args, "test_rotations", None) is not None:
-        opts["test_rotations"] = args.test_rotations
+    for key in ("test_rotations", "rotation_gate", "rotation_margin"):
+        if getattr(args, key, None) is not None:
+            opts[key] = getattr(args, key)
     return opts
 
 

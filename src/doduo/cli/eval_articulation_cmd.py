@@ -5,7 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .articulation_cmd import add_joint_options
+from .articulation_cmd import add_joint_options, joint_threshold
 from .common import DODUO_METHOD_HELP, add_model_options, add_report_options, apply_threads, method_options, positive_int, read_merge
 
 DEFAULT_METHODS = ("oracle", "doduo", "dinov2-softargmax", "dis")
@@ -32,6 +32,7 @@ def _run(args: argparse.Namespace) -> int:
     from doduo.articulation.benchmark import format_tables, run_benchmark
     from doduo.articulation.report import header, make_report, merge_reports
 
+    joint_threshold(args)
     apply_threads(args)
     methods, options = method_options(args, args.methods)
     old = read_merge(args.merge)

@@ -144,6 +144,9 @@ def model_label(name: str, options: Mapping[str, object]) -> str:
         parts.append(f"prior_stride {options['prior_stride']}")
     if options.get("test_rotations", 1) != 1:
         parts.append(f"test_rotations {options['test_rotations']}")
+    for key in ("rotation_gate", "rotation_margin"):
+        if options.get(key) is not None:
+            parts.append(f"{key} {options[key]}")
     return f"{name} ({', '.join(parts)})" if parts else name
 
 

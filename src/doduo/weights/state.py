@@ -66,7 +66,9 @@ def load_into(module: nn.Module, sd: Mapping[str, torch.Tensor], source: object,
     Raises:
         WeightsError: one line naming missing, unexpected and misshapen keys, or non-finite tensors.
     """
-    broken = [k for k, v in sd.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    # a NaN or infinity makes the sum non-finite: one reduction per tensor, the exact test only where it fails
+    broken = [k for k, v in sd.items() if v.is_floating_point() and not bool(torch.isfinite(v.sum()))
+              and not bool(torch.isfinite(v).all())]
     if broken:
         raise WeightsError(f"{source}: tensor(s) {broken[:3]} ({len(broken)}) contain NaN or infinite values "
                            "(diverged training or a damaged file); use other weights")
