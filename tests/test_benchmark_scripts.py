@@ -36,6 +36,8 @@ RUN = {
     "benchmarks/performance/bench_speed.py": "test_bench_speed_runs_and_reports_ratios",
     "benchmarks/refinement/select_refinement.py": "test_select_refinement_runs",
     "benchmarks/rotation/select_test_rotations.py": "test_select_test_rotations_runs",
+    "benchmarks/rotation/select_rotation_gate.py": "test_select_rotation_gate_runs",
+    "benchmarks/rotation/gate/cost_check.py": "test_select_rotation_gate_runs",
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
 }
@@ -182,6 +184,19 @@ def test_select_test_rotations_runs(tmp_path):
     r = json.loads((tmp_path / "s.json").read_text())
     assert set(r["candidates"]) == {"1", "4"} and r["selected"] in (1, 4) and r["choice"] == "image"
     assert all(v["rotated_epe"] > 0 and v["score"] > 0 for v in r["candidates"].values())
+
+
+def test_select_rotation_gate_runs(tmp_path):
+    out = run("benchmarks/rotation/select_rotation_gate.py", "--pairs", "1", "--selection-pairs", "2", "--size", "64", "96",
+              "--json", str(tmp_path / "g.json"))
+    r = json.loads((tmp_path / "g.json").read_text())
+    assert len(r["candidates"]) == 21 and r["candidates"]["plain"]["score"] > 0  # the plain model and the rule's 20
+    assert r["selected"] is None or r["selected"] in r["candidates"]
+    assert len(r["per_pair"]) == 4 and all(len(p["mean_confidence"]) == 8 for p in r["per_pair"])
+    assert "selected:" in out.stdout
+    cost = run("benchmarks/rotation/gate/cost_check.py", "--sizes", "64x96", "--rounds", "1")
+    line = next(t for t in cost.stdout.splitlines() if t.startswith("64x96: gate confidence"))
+    assert "same flow: True" in line or "sure: no turn" not in line  # a pair the gate is sure of: the plain flow
 
 
 def test_select_refinement_runs(tmp_path):

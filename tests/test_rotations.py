@@ -116,7 +116,7 @@ def test_a_45_degree_roll_is_found_with_eight_rotations():
     truth = pts @ m[:, :2].T + m[:, 2]
     inside = np.all((truth >= 2) & (truth <= [237, 189]), 1)
     pts, truth = pts[inside], truth[inside]
-    plain, turned = doduo.load(), doduo.load(test_rotations=8)
+    plain, turned = doduo.load(test_rotations=1), doduo.load(test_rotations=8, rotation_gate=None, rotation_margin=0.0)
     err = {name: np.linalg.norm(model.match(img, target, pts).points.numpy() - truth, axis=1)
            for name, model in (("plain", plain), ("turned", turned))}
     assert (err["turned"] < 4).mean() > 0.7 and (err["turned"] < 4).mean() > (err["plain"] < 4).mean() + 0.3

@@ -66,7 +66,7 @@ def main() -> None:
     rot = rotated_pairs(args.pairs, size)
     results = {}
     for n in args.candidates:
-        model = doduo.load(test_rotations=n)
+        model = doduo.load(test_rotations=n, rotation_gate=None, rotation_margin=0.0)  # ungated, as when it was run
         model.rotation_choice = args.choice
         start = time.perf_counter()
         scores = selection_scores(model, sel)
