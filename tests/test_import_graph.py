@@ -14,7 +14,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 FLOORS = [  # (floor, module prefixes); the longest matching prefix decides a module's floor
     (0, ["doduo.conventions", "doduo.atomic", "doduo.precision", "doduo.lookahead", "doduo.io", "doduo.camera"]),
     (1, ["doduo.models", "doduo.weights", "doduo.registry", "doduo.backbones"]),
-    (2, ["doduo.results", "doduo.checks", "doduo.confidence", "doduo.refine", "doduo.rotations"]),
+    (2, ["doduo.results", "doduo.checks", "doduo.confidence", "doduo.refine", "doduo.rotations", "doduo.sizing"]),
     (3, ["doduo.interface"]),
     (4, ["doduo.model", "doduo.baselines"]),
     (5, ["doduo.pretrained"]),

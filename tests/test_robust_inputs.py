@@ -18,7 +18,7 @@ from PIL import Image, ImageOps
 from skimage import data
 
 import doduo
-from doduo.interface import DEFAULT_MAX_PIXELS, PixelBudgetWarning
+from doduo.sizing import DEFAULT_MAX_PIXELS, PixelBudgetWarning
 from doduo.io import ImageInputError, read_image, to_batch
 from doduo.models.matching import candidate_mask, min_grid_cells
 from doduo.weights import WeightsError

@@ -188,7 +188,6 @@ def test_blob_lost_by_the_official_selection_covered_with_moving_region():
     segs = one_hot_segments(ids[None], 32)
     segs = segs * (segs.mean(dim=(-2, -1)) >= 0.05)[..., None, None]  # data.min_segment_area: 0.05
     blob_t = torch.from_numpy(blob)
-    kept = segs.sum(1)[0] > 0
     # no kept segment is (mostly) the blob: whatever covers blob pixels is a large background region
     for c in range(segs.shape[1]):
         seg = segs[0, c] > 0

@@ -47,7 +47,7 @@ SELECTED = "max_side 256, prior_stride 16"  # the rule's first choice (selection
 
 def growing_candidates() -> dict[str, dict]:
     """Item 3's candidates (docs/training.md, "Winning back large inputs"): a network side that grows."""
-    from doduo.interface import GrowingSide
+    from doduo.sizing import GrowingSide
 
     return {f"growing L/{d} (256..512), prior_stride 16": {"max_side": GrowingSide(256, 1 / d, 512), "prior_stride": 16}
             for d in (4, 3)}

@@ -29,8 +29,8 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             ``.safetensors`` file written by ``doduo train`` (see :mod:`doduo.weights`).
         device: torch device string.
         **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=True``, ``max_side=512``,
-            ``max_pixels=N`` (the pixel budget, default :data:`doduo.interface.DEFAULT_MAX_PIXELS`: larger
-            inputs are downscaled with a :class:`doduo.interface.PixelBudgetWarning`; None lifts it),
+            ``max_pixels=N`` (the pixel budget, default :data:`doduo.sizing.DEFAULT_MAX_PIXELS`: larger
+            inputs are downscaled with a :class:`doduo.sizing.PixelBudgetWarning`; None lifts it),
             ``refine="dis"`` or ``refine=None`` (pixel-precise refinement of the flow by OpenCV DIS started
             from the model's flow, :mod:`doduo.refine`; the default is the name's own: ``"dis"`` for
             ``doduo``, None for the other names and for weight files; None = the network's own flow),

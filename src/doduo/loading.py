@@ -5,7 +5,8 @@ from pathlib import Path
 from typing import Optional
 
 from .confidence import shipped_calibration
-from .interface import DEFAULT_MAX_PIXELS, CorrespondenceModel
+from .interface import CorrespondenceModel
+from .sizing import DEFAULT_MAX_PIXELS
 from .refine import add_refinement, make_refiner
 from .rotations import check_gate, rotation_angles
 from .hub import DEFAULT_MODEL, MODELS, UnknownNameError, build, get_spec, list_models

@@ -5,7 +5,7 @@ from pathlib import Path
 from typing import Optional
 
 from .backbones import build_backbone, get_backbone_spec
-from .interface import GrowingSide
+from .sizing import GrowingSide
 from .model import DoduoModel
 from .models.doduo_net import check_prior_stride
 from .models.semantic_flow import SemanticFlowNet

@@ -18,7 +18,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from ..interface import CorrespondenceModel, GrowingSide
+from ..interface import CorrespondenceModel
+from ..sizing import GrowingSide
 from ..lookahead import Remembered
 from .protocol import FB_THRESHOLD, check_rule, match_with_backward, predict_occlusion
 from .video import iter_frames, read_frame, video_info
