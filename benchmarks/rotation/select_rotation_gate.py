@@ -18,7 +18,6 @@ plain model's (ties: smaller N, lower τ, larger m), else none. Usage (about 15 
 """
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import time
@@ -29,8 +28,8 @@ import torch
 
 import doduo
 from doduo.rotations import most_confident
-from doduo.train.validate import SELECTION_SIZE, selection_pairs
-from select_test_rotations import MIN_GAIN, ROTATED, SCORE_SLACK, rotated_pairs
+from doduo.train.validate import selection_pairs
+from select_test_rotations import MIN_GAIN, ROTATED, SCORE_SLACK, rotated_pairs, set_options
 
 ANGLES = 8  # hypotheses computed once; N = 4 takes every other one
 NS = (4, 8)
@@ -94,13 +93,7 @@ def choose(results: dict) -> Optional[str]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", required=True)
-    ap.add_argument("--pairs", type=int, default=24, help="rotated selection pairs (default 24)")
-    ap.add_argument("--selection-pairs", type=int, default=None, help="pairs of the selection set (default: the rule's)")
-    ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"),
-                    help="size of both sets (default: the rule's); other values only for smoke checks")
-    args = ap.parse_args()
+    args = set_options(__doc__).parse_args()
     size = tuple(args.size)
     start = time.perf_counter()
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)

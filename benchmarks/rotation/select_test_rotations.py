@@ -50,13 +50,19 @@ def choose(results: dict) -> int:
     return best if results[best]["rotated_epe"] < plain["rotated_epe"] * (1 - MIN_GAIN) else 1
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def set_options(doc: str) -> argparse.ArgumentParser:
+    """A parser with the options of the two sets (--pairs, --selection-pairs, --size) and --json."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--json", required=True)
     ap.add_argument("--pairs", type=int, default=24, help="rotated selection pairs (default 24)")
     ap.add_argument("--selection-pairs", type=int, default=None, help="pairs of the selection set (default: the rule's)")
     ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"),
                     help="size of both sets (default: the rule's); other values only for smoke checks")
+    return ap
+
+
+def main() -> None:
+    ap = set_options(__doc__)
     ap.add_argument("--candidates", type=int, nargs="+", default=list(CANDIDATES))
     ap.add_argument("--choice", choices=("image", "pixel"), default="image",
                     help="how the hypotheses are chosen among (doduo.rotations; default image)")
