@@ -15,7 +15,7 @@ from doduo.train.config import DataConfig, SyntheticConfig, load_config
 from doduo.train.losses import flow_loss
 from doduo.train.media import PhotoCollection
 from doduo.train.synthetic import MotionRanges, flow_at_cells, render_pair
-from doduo.train.synthetic_data import MixedDataset, SyntheticDataset, pair_to_item, validation_pairs
+from doduo.train.synthetic_data import MixedDataset, SyntheticDataset, motion_ranges, pair_to_item, validation_pairs
 
 STILL = MotionRanges(photometric=False)
 
@@ -44,6 +44,28 @@ def test_flow_is_exact_where_valid(seed):
     assert np.median(err[pair.valid]) < 1.5 and err[pair.valid].mean() < 3.0  # bilinear interpolation error only
     assert err[pair.valid].mean() < 0.3 * warped_error(pair, offset=1.5)[pair.valid].mean()  # 1.5 px off is far worse
     assert err[~pair.valid].mean() > 5 * err[pair.valid].mean()
+
+
+def test_the_wide_motion_of_the_rotation_config_renders_exact_flow():
+    """configs/default_rotation.yaml (issue 23): the frame turned up to 90 degrees, layers up to 180, zoom x0.5-2."""
+    configs = Path(__file__).parents[1] / "configs"
+    cfg, base = load_config(configs / "default_rotation.yaml"), load_config(configs / "default_mixed_e.yaml")
+    wide = motion_ranges(cfg.synthetic)
+    assert (wide.max_rotation, wide.layer_rotation, wide.scale, wide.perspective) == (90.0, 180.0, (0.5, 2.0), 0.1)
+    assert motion_ranges(base.synthetic) == MotionRanges()  # the configs before it: the renderer's old ranges
+    assert cfg.model.init == base.model.init and cfg.synthetic.ratio == base.synthetic.ratio
+    turned = []
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        pair = render_pair(rng, texture(seed), [texture(100 + seed)], (96, 128), replace(wide, photometric=False))
+        err, off = warped_error(pair)[pair.valid], warped_error(pair, offset=1.5)[pair.valid]
+        assert np.median(err) < 3.0 and err.mean() < 0.2 * off.mean()  # exact up to interpolation (a zoom blurs)
+        d = pair.flow[48, 64] - pair.flow[48, 32]  # two pixels 32 apart on a row: their flows differ by the turn
+        turned.append(abs(np.degrees(np.arctan2(d[1], 32.0 + d[0]))))
+    assert max(turned) > 20  # some turn far beyond the old 12 degrees
+    for bad in (["synthetic.scale=[2.0,0.5]"], ["synthetic.max_rotation=200"]):
+        with pytest.raises(ValueError, match="synthetic"):
+            load_config(None, bad)
 
 
 def test_out_of_view_mask_matches_the_flow():

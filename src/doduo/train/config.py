@@ -54,7 +54,11 @@ class SyntheticConfig:
     video_backgrounds: float = 0.3  # share of backgrounds taken from the training clips' frames
     holdout_every: int = 10  # every n-th photo (sorted by path) is held out for validation; 0 = none
     max_shift: float = 0.2  # background translation, share of the crop side
+    max_rotation: float = 12.0  # in-plane rotation of the whole frame, degrees either way
+    scale: list[float] = field(default_factory=lambda: [0.8, 1.25])  # zoom of the whole frame, [low, high]
+    perspective: float = 0.06  # corner jitter of the whole frame, share of the crop side
     max_layers: int = 3  # independently moving foreground layers
+    layer_rotation: float = 25.0  # rotation of each layer, degrees either way
     nonrigid: float = 0.03  # smooth deformation amplitude, share of the crop side
     small_motion: float = 0.2  # share of pairs whose motion ranges are shrunk to <= 20 % (precision near zero)
     photometric: bool = True  # lighting / colour / blur / noise changes
@@ -229,6 +233,12 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     check_upsampler(cfg.model.upsampler)
     if not 0.0 <= cfg.synthetic.ratio <= 1.0:
         raise ValueError(f"synthetic.ratio must be in [0, 1], got {cfg.synthetic.ratio}")
+    syn = cfg.synthetic
+    if len(syn.scale) != 2 or not 0.0 < syn.scale[0] <= syn.scale[1]:
+        raise ValueError(f"synthetic.scale must be [low, high] with 0 < low <= high (e.g. [0.5, 2.0]), got {syn.scale}")
+    for key in ("max_rotation", "layer_rotation"):
+        if not 0.0 <= getattr(syn, key) <= 180.0:
+            raise ValueError(f"synthetic.{key} must be in [0, 180] degrees, got {getattr(syn, key)}")
     if not cfg.optim.lr > 0:
         raise ValueError(f"optim.lr must be > 0, got {cfg.optim.lr}")
     for key in ("base_size", "crop_size"):

@@ -25,8 +25,9 @@ SMALL_MOTION_MAX = 0.2  # "small motion" pairs shrink every motion range by a fa
 
 def motion_ranges(cfg: SyntheticConfig) -> MotionRanges:
     """The rendering ranges of a synthetic config."""
-    return MotionRanges(max_shift=cfg.max_shift, nonrigid=cfg.nonrigid, max_layers=cfg.max_layers,
-                        photometric=cfg.photometric)
+    return MotionRanges(max_shift=cfg.max_shift, max_rotation=cfg.max_rotation, scale=(float(cfg.scale[0]), float(cfg.scale[1])),
+                        perspective=cfg.perspective, nonrigid=cfg.nonrigid, max_layers=cfg.max_layers,
+                        layer_rotation=cfg.layer_rotation, photometric=cfg.photometric)
 
 
 def shrink(r: MotionRanges, f: float) -> MotionRanges:
