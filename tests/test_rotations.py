@@ -10,7 +10,7 @@ from skimage.data import coffee
 
 import doduo
 from doduo.results import FlowResult
-from doduo.rotations import _turn, check_gate, most_confident, rotate_image, rotation_angles, unrotate
+from doduo.rotations import _turn, check_gate, gate_confidence, gate_pixels, most_confident, rotate_image, rotation_angles, unrotate
 
 
 def test_angles_and_their_checks():
@@ -139,3 +139,18 @@ def test_the_frames_path_tries_the_turns_of_frames_the_gate_is_unsure_of():
     truth = pts @ m[:, :2].T + m[:, 2]
     assert np.linalg.norm(both[0][0].points.numpy() - truth, axis=1).max() < 4  # the roll was found
     assert np.linalg.norm(both[0][1].points.numpy() - pts, axis=1).max() < 4  # and its backward flow returns
+
+
+def test_the_gate_reads_the_dense_confidence_at_every_8th_pixel():
+    img = cv2.resize(coffee(), (160, 128), interpolation=cv2.INTER_AREA)
+    target = np.roll(img, 5, axis=0)
+    plain = doduo.load(test_rotations=1).predict(img, target)
+    g = float(gate_confidence(plain.confidence)[0])  # the dense confidence at rows and columns 4, 12, 20, ...
+    assert gate_pixels(128, 160).shape == (16 * 20, 2) and gate_pixels(128, 160)[21].tolist() == [12.0, 12.0]
+    for gate, turns in ((g - 2e-3, False), (g + 2e-3, True)):  # the pairs path's own reading agrees to 2e-3
+        model = doduo.load(test_rotations=8, rotation_gate=gate, rotation_margin=0.1)
+        calls = []
+        original = model._predict_bidirectional
+        model._predict_bidirectional = lambda a, b: calls.append(1) or original(a, b)
+        model.predict(img, target)
+        assert (len(calls) == 8) == turns
