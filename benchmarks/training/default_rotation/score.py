@@ -1,0 +1,79 @@
+"""Scores of wide-motion training candidates as the default ships (issue 23, item 2; the rule in
+docs/training.md, "Wide motion for training", was written before the first candidate was scored).
+
+Each candidate (the shipped network and weights files of `configs/default_rotation.yaml`'s run) is loaded as
+the default ships: refined by DIS, at the default's working size, with its gated test-time rotations and the
+shipped model's confidence calibration. Scored on the selection set (``score``) and on the rotated selection
+set (``rotated_epe``) of ``benchmarks/rotation/select_test_rotations.py`` (held-out photos only), and for
+information the network alone (``refine=None``, no rotations) on both. Usage:
+
+    python benchmarks/training/default_rotation/score.py runs/default_rotation/snapshots/step_001000.safetensors \\
+        runs/default_rotation/model.safetensors --json benchmarks/training/default_rotation/scores.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "rotation"))
+import doduo  # noqa: E402
+from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights  # noqa: E402
+from doduo.train.validate import SELECTION_SIZE, pair_epe, selection_pairs, selection_scores  # noqa: E402
+from select_test_rotations import MIN_GAIN, SCORE_SLACK, rotated_pairs  # noqa: E402
+
+
+def as_shipped(path: str, calibration) -> "doduo.CorrespondenceModel":
+    """The weights ``path`` loaded the way ``doduo.load()`` ships its own network."""
+    model = doduo.load(path, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS)
+    model.calibration = calibration
+    return model
+
+
+def scores(model, sel: dict, rot: list) -> dict:
+    out = selection_scores(model, sel)
+    errs = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in rot])
+    return {"score": out["score"], "rotated_epe": float(errs.mean()), "rotated_within_8": float((errs < 8).mean())}
+
+
+def choose(results: dict) -> str:
+    """The rule: a candidate replaces the shipped network if, as shipped, its selection score grows by at most
+    1 % and its rotated-set EPE is more than 5 % lower; among those, the lowest rotated-set EPE."""
+    ref = results["shipped"]["as_shipped"]
+    ok = [k for k, r in results.items() if k != "shipped" and r["as_shipped"]["score"] <= ref["score"] * (1 + SCORE_SLACK)
+          and r["as_shipped"]["rotated_epe"] < ref["rotated_epe"] * (1 - MIN_GAIN)]
+    return min(ok, key=lambda k: results[k]["as_shipped"]["rotated_epe"]) if ok else "shipped"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("weights", nargs="*", help="candidate weights files (the shipped network is always scored)")
+    ap.add_argument("--json", required=True)
+    ap.add_argument("--pairs", type=int, default=24, help="rotated selection pairs (default 24)")
+    ap.add_argument("--selection-pairs", type=int, default=None)
+    ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"))
+    args = ap.parse_args()
+    size = tuple(args.size)
+    sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
+    rot = rotated_pairs(args.pairs, size)
+    calibration = doduo.load().calibration
+    results = {}
+    for name, path in [("shipped", str(bundled_weights())), *((Path(w).name, w) for w in args.weights)]:
+        start = time.perf_counter()
+        results[name] = {"path": path, "as_shipped": scores(as_shipped(path, calibration), sel, rot),
+                         "network_alone": scores(doduo.load(path), sel, rot)}
+        r = results[name]
+        print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px; "
+              f"network alone score {r['network_alone']['score']:.3f} px, rotated EPE {r['network_alone']['rotated_epe']:.2f} px "
+              f"({time.perf_counter() - start:.0f} s)", flush=True)
+    picked = choose(results)
+    print(f"selected: {picked}")
+    Path(args.json).write_text(json.dumps({"size": list(size), "candidates": results, "selected": picked}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
