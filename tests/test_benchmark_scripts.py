@@ -39,6 +39,7 @@ RUN = {
     "benchmarks/rotation/select_rotation_gate.py": "test_select_rotation_gate_runs",
     "benchmarks/rotation/gate/cost_check.py": "test_select_rotation_gate_runs",
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
+    "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
 }
 # scripts not run here, and why
@@ -197,6 +198,15 @@ def test_select_rotation_gate_runs(tmp_path):
     cost = run("benchmarks/rotation/gate/cost_check.py", "--sizes", "64x96", "--rounds", "1")
     line = next(t for t in cost.stdout.splitlines() if t.startswith("64x96: gate confidence"))
     assert "same flow: True" in line or "sure: no turn" not in line  # a pair the gate is sure of: the plain flow
+
+
+def test_wide_motion_score_runs(tmp_path):
+    out = run("benchmarks/training/default_rotation/score.py", str(BUNDLED), "--pairs", "1", "--selection-pairs", "2",
+              "--size", "64", "96", "--json", str(tmp_path / "w.json"))
+    r = json.loads((tmp_path / "w.json").read_text())
+    shipped, again = r["candidates"]["shipped"], r["candidates"][BUNDLED.name]
+    assert shipped["as_shipped"] == again["as_shipped"]  # the bundled file loaded as shipped is the default
+    assert r["selected"] == "shipped" and "selected: shipped" in out.stdout  # no gain: nothing replaces it
 
 
 def test_select_refinement_runs(tmp_path):
