@@ -131,8 +131,7 @@ class CorrespondenceModel(SizePolicy, nn.Module):
             fwd, bwd = self._predict_bidirectional(a, b)
         ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))  # once, for every hypothesis
         if self.test_rotations > 1 and not self._sure(fwd, bwd, ga, gb).all():
-            hypotheses = [(fwd, bwd), *self._turned(a, b)]
-            judged = [self._judge(f, back, ga, gb, both=False)[0] for f, back in hypotheses]  # backward results: not judged
+            _, judged = self._hypotheses(a, b, fwd, bwd, ga, gb)
             return most_confident(judged, self.rotation_choice, self.rotation_gate, self.rotation_margin)
         if not with_confidence:  # the gate found the plain prediction sure: the flow needs no judgement
             return fwd
@@ -150,11 +149,15 @@ class CorrespondenceModel(SizePolicy, nn.Module):
         conf = self.confidence_calibration.confidence(self._cues(fwd, bwd, ga, gb, pixels))  # [B, N]
         return plain_is_sure(conf.mean(-1), self.rotation_gate).cpu()
 
-    def _turned(self, a: torch.Tensor, b: torch.Tensor) -> list[tuple[FlowResult, FlowResult]]:
-        """``(forward, backward)`` unjudged results of ``a`` -> ``b`` turned by each angle of ``test_rotations``
-        but 0, mapped into ``b``'s own pixels (:func:`doduo.rotations.unrotate`)."""
-        return [unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
-                for angle in rotation_angles(self.test_rotations)[1:]]
+    def _hypotheses(self, a: torch.Tensor, b: torch.Tensor, fwd: FlowResult, bwd: FlowResult, ga: Grey,
+                    gb: Grey) -> tuple[list[tuple[FlowResult, FlowResult]], list[FlowResult]]:
+        """Every hypothesis of ``a`` -> ``b`` (input-size images; ``fwd``, ``bwd``: their plain results; ``ga``,
+        ``gb``: their grey levels): the ``(forward, backward)`` results, plain then the target turned by each
+        angle of ``test_rotations`` but 0 and mapped into ``b``'s own pixels (:func:`doduo.rotations.unrotate`),
+        and the forward results judged (the backward ones are not)."""
+        pairs = [(fwd, bwd), *(unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
+                               for angle in rotation_angles(self.test_rotations)[1:])]
+        return pairs, [self._judge(f, back, ga, gb, both=False)[0] for f, back in pairs]
 
     @torch.no_grad()
     def rotation_hypotheses(self, src: ImageLike, dst: ImageLike) -> list[FlowResult]:
@@ -164,7 +167,7 @@ class CorrespondenceModel(SizePolicy, nn.Module):
         a, b = to_pair(src, dst)
         fwd, bwd = self._predict_bidirectional(a, b)
         ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))
-        return [self._judge(f, back, ga, gb, both=False)[0] for f, back in [(fwd, bwd), *self._turned(a, b)]]
+        return self._hypotheses(a, b, fwd, bwd, ga, gb)[1]
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""
@@ -386,9 +389,8 @@ class CorrespondenceModel(SizePolicy, nn.Module):
             frame = seen.pop()
             grey_f = normalised_grey(frame.to(fwd.flow.device))
             if self.test_rotations > 1 and not self._sure(fwd, bwd, grey_q, grey_f).all():
-                hypotheses = [(fwd, bwd), *self._turned(q, frame)]
-                judged = [self._judge(f, back, grey_q, grey_f, both=False)[0] for f, back in hypotheses]
-                fwd, bwd = hypotheses[int(best_image(judged, self.rotation_gate, self.rotation_margin)[0])]
+                pairs, judged = self._hypotheses(q, frame, fwd, bwd, grey_q, grey_f)
+                fwd, bwd = pairs[int(best_image(judged, self.rotation_gate, self.rotation_margin)[0])]
             there = self._judged_match(fwd, bwd, grey_q, grey_f, p)
             yield there, self._judged_match(bwd, fwd, grey_f, grey_q, there.points)
 

@@ -73,22 +73,24 @@ def unrotate(fwd: FlowResult, bwd: FlowResult, angle: float) -> tuple[FlowResult
     back = back.transpose(1, 2).reshape(b, 2, h, w)
     coarse = back_coarse = None
     if fwd.coarse_flow is not None:
-        ch, cw = fwd.coarse_flow.shape[-2:]
-        stride = fwd.coarse_flow.new_tensor([float(fwd.stride[0]), float(fwd.stride[1])])
-        cells = coords_grid(b, ch, cw, fwd.coarse_flow.device).flatten(2).transpose(1, 2)  # [B, hw, 2] cell indices
-        centres = low_to_full_coords(cells, stride)  # [B, hw, 2] input pixels
+        centres, stride = _cell_centres(fwd)  # [B, hw, 2] input pixels
         c = fwd.coarse_flow.float().flatten(2).transpose(1, 2)
-        coarse = (_turn(centres + c, -angle, (h, w)) - centres).transpose(1, 2).reshape(b, 2, ch, cw)
+        coarse = (_turn(centres + c, -angle, (h, w)) - centres).transpose(1, 2).reshape(fwd.coarse_flow.shape)
     if bwd.coarse_flow is not None:  # a target cell's centre q sits at q' = turn(q) in the turned target's grid
-        ch, cw = bwd.coarse_flow.shape[-2:]
-        stride = bwd.coarse_flow.new_tensor([float(bwd.stride[0]), float(bwd.stride[1])])
-        cells = coords_grid(b, ch, cw, bwd.coarse_flow.device).flatten(2).transpose(1, 2)  # [B, hw, 2]
-        centres = low_to_full_coords(cells, stride)  # [B, hw, 2] input pixels of the target
+        centres, stride = _cell_centres(bwd)  # [B, hw, 2] input pixels of the target
         turned = _turn(centres, angle, (h, w))  # [B, hw, 2]
         c = sample(bwd.coarse_flow.float(), full_to_low_coords(turned, stride), padding="border")  # [B, hw, 2]
-        back_coarse = (turned + c - centres).transpose(1, 2).reshape(b, 2, ch, cw)
+        back_coarse = (turned + c - centres).transpose(1, 2).reshape(bwd.coarse_flow.shape)
     return (replace(fwd, flow=flow, coarse_flow=coarse, matching=None, candidate_mask=None),
             replace(bwd, flow=back, coarse_flow=back_coarse, matching=None, candidate_mask=None))
+
+
+def _cell_centres(res: FlowResult) -> tuple[torch.Tensor, torch.Tensor]:
+    """The centres ``[B, hw, 2]`` (input pixels, row-major) of ``res``'s coarse-flow cells, and its stride ``[2]``."""
+    b, _, ch, cw = res.coarse_flow.shape
+    stride = res.coarse_flow.new_tensor([float(res.stride[0]), float(res.stride[1])])
+    cells = coords_grid(b, ch, cw, res.coarse_flow.device).flatten(2).transpose(1, 2)  # [B, hw, 2] cell indices
+    return low_to_full_coords(cells, stride), stride
 
 
 ROTATION_CHOICES = ("image", "pixel")

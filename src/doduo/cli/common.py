@@ -46,12 +46,16 @@ def port(text: str) -> int:
     return v
 
 
-def unit_float(text: str) -> float:
-    """A number in [0, 1] (a confidence, or a difference of confidences)."""
+def _float(text: str) -> float:
     try:
-        v = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+def unit_float(text: str) -> float:
+    """A number in [0, 1] (a confidence, or a difference of confidences)."""
+    v = _float(text)
     if not 0.0 <= v <= 1.0:
         raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text}")
     return v
@@ -59,10 +63,7 @@ def unit_float(text: str) -> float:
 
 def positive_float(text: str) -> float:
     """A finite float > 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    v = _float(text)
     if not (v > 0 and v != float("inf")):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return v

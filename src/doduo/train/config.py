@@ -18,6 +18,8 @@ from typing import Any, Optional, Sequence, Union, get_args, get_origin, get_typ
 
 import yaml
 
+from .synthetic import MotionRanges
+
 
 @dataclass
 class DataConfig:
@@ -53,15 +55,16 @@ class SyntheticConfig:
     exclude: list[str] = field(default_factory=list)  # path substrings never used (evaluation data)
     video_backgrounds: float = 0.3  # share of backgrounds taken from the training clips' frames
     holdout_every: int = 10  # every n-th photo (sorted by path) is held out for validation; 0 = none
-    max_shift: float = 0.2  # background translation, share of the crop side
-    max_rotation: float = 12.0  # in-plane rotation of the whole frame, degrees either way
-    scale: list[float] = field(default_factory=lambda: [0.8, 1.25])  # zoom of the whole frame, [low, high]
-    perspective: float = 0.06  # corner jitter of the whole frame, share of the crop side
-    max_layers: int = 3  # independently moving foreground layers
-    layer_rotation: float = 25.0  # rotation of each layer, degrees either way
-    nonrigid: float = 0.03  # smooth deformation amplitude, share of the crop side
+    # the motion ranges (defaults: the renderer's own, doduo.train.synthetic.MotionRanges)
+    max_shift: float = MotionRanges.max_shift  # background translation, share of the crop side
+    max_rotation: float = MotionRanges.max_rotation  # in-plane rotation of the whole frame, degrees either way
+    scale: list[float] = field(default_factory=lambda: list(MotionRanges.scale))  # zoom of the whole frame, [low, high]
+    perspective: float = MotionRanges.perspective  # corner jitter of the whole frame, share of the crop side
+    max_layers: int = MotionRanges.max_layers  # independently moving foreground layers
+    layer_rotation: float = MotionRanges.layer_rotation  # rotation of each layer, degrees either way
+    nonrigid: float = MotionRanges.nonrigid  # smooth deformation amplitude, share of the crop side
     small_motion: float = 0.2  # share of pairs whose motion ranges are shrunk to <= 20 % (precision near zero)
-    photometric: bool = True  # lighting / colour / blur / noise changes
+    photometric: bool = MotionRanges.photometric  # lighting / colour / blur / noise changes
 
 
 @dataclass
