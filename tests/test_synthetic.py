@@ -178,6 +178,32 @@ def test_synthetic_dataset_deterministic_and_shaped(photos):
     assert not torch.equal(ds[18]["flow"], a["flow"])
 
 
+def test_ordinary_motion_share_draws_the_default_ranges(photos, monkeypatch):
+    """``synthetic.ordinary_motion``: that share of pairs keeps the wide config's shift, layers and deformation
+    but the default rotation, zoom and perspective (at 0, every earlier config, all pairs are wide)."""
+    import doduo.train.synthetic_data as sd
+
+    seen = []
+    monkeypatch.setattr(sd, "render_pair", lambda rng, bg, layers, size, ranges: seen.append((ranges, None)))
+    wide = dict(max_rotation=90.0, layer_rotation=180.0, scale=[0.5, 2.0], perspective=0.1, small_motion=0.0)
+    for share in (0.0, 0.5):
+        seen.clear()
+        ds = SyntheticDataset(photos, photos.split(10)[0], [], SyntheticConfig(photo_dirs=["x"], ordinary_motion=share, **wide),
+                              (64, 96), seed=5)
+        for n in range(200):
+            ds.render(n)
+        rotations = np.array([r.max_rotation for r, _ in seen])
+        assert set(rotations) <= {90.0, 12.0}
+        assert all(r.scale == ((0.5, 2.0) if r.max_rotation == 90.0 else MotionRanges.scale) for r, _ in seen)
+        assert all(r.max_shift == MotionRanges.max_shift and r.layer_shift == MotionRanges.layer_shift for r, _ in seen)
+        if share == 0.0:
+            assert (rotations == 90.0).all()
+        else:
+            assert 0.4 < (rotations == 12.0).mean() < 0.6
+    with pytest.raises(ValueError, match="ordinary_motion"):
+        load_config(None, ["synthetic.ordinary_motion=1.5"])
+
+
 def test_validation_pairs_use_only_held_out_photos(photos):
     cfg = SyntheticConfig(photo_dirs=["unused"], holdout_every=10, max_layers=0, photometric=False)
     pairs = validation_pairs(photos, cfg, (64, 96), n=3)

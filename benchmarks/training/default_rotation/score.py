@@ -40,12 +40,15 @@ def scores(model, sel: dict, rot: list) -> dict:
     return {"score": out["score"], "rotated_epe": float(errs.mean()), "rotated_within_8": float((errs < 8).mean())}
 
 
-def choose(results: dict) -> str:
+def choose(results: dict, network_slack: "float | None" = None) -> str:
     """The rule: a candidate replaces the shipped network if, as shipped, its selection score grows by at most
-    1 % and its rotated-set EPE is more than 5 % lower; among those, the lowest rotated-set EPE."""
-    ref = results["shipped"]["as_shipped"]
+    1 % and its rotated-set EPE is more than 5 % lower; among those, the lowest rotated-set EPE. With
+    ``network_slack`` (the rule of "Wide motion, mixed with ordinary motion"), the network alone's selection
+    score may also grow by at most that share."""
+    ref, net = results["shipped"]["as_shipped"], results["shipped"]["network_alone"]
     ok = [k for k, r in results.items() if k != "shipped" and r["as_shipped"]["score"] <= ref["score"] * (1 + SCORE_SLACK)
-          and r["as_shipped"]["rotated_epe"] < ref["rotated_epe"] * (1 - MIN_GAIN)]
+          and r["as_shipped"]["rotated_epe"] < ref["rotated_epe"] * (1 - MIN_GAIN)
+          and (network_slack is None or r["network_alone"]["score"] <= net["score"] * (1 + network_slack))]
     return min(ok, key=lambda k: results[k]["as_shipped"]["rotated_epe"]) if ok else "shipped"
 
 
@@ -56,6 +59,8 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=24, help="rotated selection pairs (default 24)")
     ap.add_argument("--selection-pairs", type=int, default=None)
     ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"))
+    ap.add_argument("--network-slack", type=float, default=None,
+                    help="also bound the network alone's selection score growth by this share (e.g. 0.01)")
     args = ap.parse_args()
     size = tuple(args.size)
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
@@ -70,9 +75,10 @@ def main() -> None:
         print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px; "
               f"network alone score {r['network_alone']['score']:.3f} px, rotated EPE {r['network_alone']['rotated_epe']:.2f} px "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
-    picked = choose(results)
+    picked = choose(results, args.network_slack)
     print(f"selected: {picked}")
-    Path(args.json).write_text(json.dumps({"size": list(size), "candidates": results, "selected": picked}, indent=1))
+    Path(args.json).write_text(json.dumps({"size": list(size), "network_slack": args.network_slack, "candidates": results,
+                                           "selected": picked}, indent=1))
 
 
 if __name__ == "__main__":

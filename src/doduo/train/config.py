@@ -64,6 +64,7 @@ class SyntheticConfig:
     layer_rotation: float = MotionRanges.layer_rotation  # rotation of each layer, degrees either way
     nonrigid: float = MotionRanges.nonrigid  # smooth deformation amplitude, share of the crop side
     small_motion: float = 0.2  # share of pairs whose motion ranges are shrunk to <= 20 % (precision near zero)
+    ordinary_motion: float = 0.0  # share of pairs whose frame and layer rotation, scale and perspective are MotionRanges' defaults
     photometric: bool = MotionRanges.photometric  # lighting / colour / blur / noise changes
 
 
@@ -239,6 +240,9 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     syn = cfg.synthetic
     if len(syn.scale) != 2 or not 0.0 < syn.scale[0] <= syn.scale[1]:
         raise ValueError(f"synthetic.scale must be [low, high] with 0 < low <= high (e.g. [0.5, 2.0]), got {syn.scale}")
+    for key in ("small_motion", "ordinary_motion"):
+        if not 0.0 <= getattr(syn, key) <= 1.0:
+            raise ValueError(f"synthetic.{key} must be a share in [0, 1], got {getattr(syn, key)}")
     for key in ("max_rotation", "layer_rotation"):
         if not 0.0 <= getattr(syn, key) <= 180.0:
             raise ValueError(f"synthetic.{key} must be in [0, 180] degrees, got {getattr(syn, key)}")

@@ -30,6 +30,12 @@ def motion_ranges(cfg: SyntheticConfig) -> MotionRanges:
                         layer_rotation=cfg.layer_rotation, photometric=cfg.photometric)
 
 
+def ordinary(r: MotionRanges) -> MotionRanges:
+    """``r`` with the frame's and the layers' rotation, the zoom and the perspective of :class:`MotionRanges`' defaults."""
+    d = MotionRanges()
+    return replace(r, max_rotation=d.max_rotation, scale=d.scale, perspective=d.perspective, layer_rotation=d.layer_rotation)
+
+
 def shrink(r: MotionRanges, f: float) -> MotionRanges:
     """Motion ranges scaled by ``f`` (scale and rotation too), appearance changes kept."""
     return replace(r, max_shift=r.max_shift * f, max_rotation=r.max_rotation * f,
@@ -99,6 +105,8 @@ class SyntheticDataset(Dataset):
         n_layers = int(rng.integers(0, self.ranges.max_layers + 1)) if self.photo_ids else 0
         layers = [self._image(rng, False) for _ in range(n_layers)]
         ranges = self.ranges
+        if self.cfg.ordinary_motion > 0 and rng.random() < self.cfg.ordinary_motion:  # no draw at 0: earlier runs' pairs kept
+            ranges = ordinary(ranges)
         if rng.random() < self.cfg.small_motion:
             ranges = shrink(ranges, float(rng.uniform(0.0, SMALL_MOTION_MAX)))
         return render_pair(rng, background, layers, self.size, replace(ranges, max_layers=n_layers))
