@@ -110,3 +110,17 @@ def test_export_a_snapshot_with_the_steps_before_it(data, tmp_path):
     assert meta.trained_steps == 3 and meta.trained_steps_total == 103
     snap = load_file(run / "snapshots" / "step_000003.safetensors")
     assert all(torch.equal(v, snap[k]) for k, v in load_file(out).items())
+
+
+def test_mixed_run_with_distillation(data):
+    """``loss.distill``: real video batches also learn the teacher's consistent flow (the shipped weights,
+    refined); the term is logged on real batches only, with the share of labelled pixels."""
+    from pathlib import Path
+
+    bundled = Path(__file__).parents[1] / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
+    rows, before, net = _run(data, "distill", "cpu", "none", extra=("loss.distill=1.0", f"loss.teacher={bundled}"))
+    _check(rows, before, net, data, "distill")
+    real = [r for r in rows if float(r["synthetic"]) == 0.0]
+    assert real and all(math.isfinite(float(r["distill_loss"])) and float(r["distill_loss"]) > 0 for r in real)
+    assert all(0.0 < float(r["distill_labelled"]) <= 1.0 for r in real)  # share of labelled pixels (tiny crops of a blurred texture: 18-62 %)
+    assert all(r["distill_loss"] == "" for r in rows if float(r["synthetic"]) == 1.0)

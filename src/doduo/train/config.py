@@ -92,6 +92,9 @@ class LossConfig:
     top_k: int = 2
     legacy_warp: bool = True  # the official 2x/(W-1)-1 warp normalization
     flow: float = 1.0  # supervised robust end-point error on synthetic batches (full-resolution + 1/8 flow)
+    distill: float = 0.0  # the same loss on real video batches, towards a frozen teacher's consistent flow (doduo.train.distill)
+    teacher: Optional[str] = None  # the teacher's weights file (refined by DIS at the default's size); None = model.init
+    distill_round_trip: float = 2.0  # a teacher pixel is a label when its forward-backward round trip misses by <= this (px)
 
 
 @dataclass
@@ -229,6 +232,12 @@ def validate(cfg: TrainConfig) -> TrainConfig:
             node = getattr(node, part)
         if node < low:
             raise ValueError(f"{key} must be >= {low}, got {node}")
+    if cfg.loss.distill < 0:
+        raise ValueError(f"loss.distill must be >= 0, got {cfg.loss.distill}")
+    if cfg.loss.distill > 0 and not (cfg.loss.teacher or cfg.model.init):
+        raise ValueError("loss.distill needs a teacher: set loss.teacher (a weights file) or model.init")
+    if not cfg.loss.distill_round_trip > 0:
+        raise ValueError(f"loss.distill_round_trip must be > 0 pixels, got {cfg.loss.distill_round_trip}")
     r = cfg.model.candidate_ratio
     if not 0.0 < r <= 1.0:
         raise ValueError(f"model.candidate_ratio must be in (0, 1] (share of target cells kept, e.g. 0.01), got {r}")

@@ -44,7 +44,7 @@ from .media import Clip, discover_clips
 from .synthetic_data import training_dataset
 
 LOGGED = ("loss", "photometric", "featuremetric", "distance_consistency", "smoothness", "visible_fraction",
-          "flow_loss", "flow_epe", "synthetic")
+          "flow_loss", "flow_epe", "synthetic", "distill_loss", "distill_labelled")
 
 
 def _ignore_interrupts(worker_id: int) -> None:  # noqa: ARG001 - DataLoader worker_init_fn
@@ -110,6 +110,11 @@ class Trainer:
             self.clips = []
         self.out_dir = Path(cfg.out_dir)
         self.amp = resolve_amp(cfg.amp, self.info.device)
+        self.teacher = None
+        if cfg.loss.distill > 0:
+            from .distill import Teacher
+
+            self.teacher = Teacher(cfg.loss.teacher or cfg.model.init, self.info.device, cfg.loss.distill_round_trip)
         self._stop = False
 
     # ------------------------------------------------------------------ setup
@@ -200,6 +205,11 @@ class Trainer:
         terms = compute_losses(self.cfg.loss, src, dst, out.flow, out.flow_cells, out.corr_max, segs, sem_s, sem_d, bwd,
                                moving)
         terms["synthetic"] = terms["loss"].new_tensor(0.0)
+        if self.teacher is not None:  # label-free self-training: the teacher's consistent flow as the target
+            t = self.teacher.targets(src01, dst01)
+            d = flow_loss(out.flow.float(), out.flow_cells.float(), t["flow"], t["valid"], t["flow_cells"], t["valid_cells"]).mean()
+            terms["loss"] = terms["loss"] + self.cfg.loss.distill * d
+            terms["distill_loss"], terms["distill_labelled"] = d.detach(), t["valid"].float().mean()
         return terms
 
     # ------------------------------------------------------------------ run
