@@ -23,11 +23,11 @@ from .conventions import nearest_pixel, sample
 from .io import ImageLike, to_batch, to_pair
 from .lookahead import Remembered
 from .refine import Refiner, refine_result
-from .rotations import best_image, check_gate, gate_pixels, most_confident, plain_is_sure, rotate_image, rotation_angles, unrotate
+from .rotations import TestTimeRotations, best_image, most_confident
 from .results import FlowResult, MatchResult, sample_judgement
 from .sizing import GrowingSide, SizePolicy
 
-class CorrespondenceModel(SizePolicy, nn.Module):
+class CorrespondenceModel(SizePolicy, TestTimeRotations, nn.Module):
     """Base class (a ``torch.nn.Module``): input conversion, resolution policy and the whole contract.
 
     Subclasses implement :meth:`predict_batch`; everything else has a correct generic default.
@@ -136,38 +136,6 @@ class CorrespondenceModel(SizePolicy, nn.Module):
         if not with_confidence:  # the gate found the plain prediction sure: the flow needs no judgement
             return fwd
         return self._judge(fwd, bwd, ga, gb, both=False)[0]  # the backward result is dropped: not judged
-
-    def _sure(self, fwd: FlowResult, bwd: FlowResult, ga: Grey, gb: Grey) -> torch.Tensor:
-        """``[B]`` bool: the gate (``rotation_gate``) finds the plain results ``fwd`` (``bwd``: their backward
-        results; ``ga``, ``gb``: the images' grey levels) sure, judging them at the gate's pixels only
-        (:func:`doduo.rotations.gate_confidence` of the dense judgement, to float rounding)."""
-        check_gate(self.rotation_gate, self.rotation_margin)
-        if self.rotation_gate is None:
-            return torch.zeros(fwd.flow.shape[0], dtype=torch.bool)
-        b, _, h, w = fwd.flow.shape
-        pixels = gate_pixels(h, w).to(fwd.flow.device)[None].expand(b, -1, -1)  # [B, N, 2]
-        conf = self.confidence_calibration.confidence(self._cues(fwd, bwd, ga, gb, pixels))  # [B, N]
-        return plain_is_sure(conf.mean(-1), self.rotation_gate).cpu()
-
-    def _hypotheses(self, a: torch.Tensor, b: torch.Tensor, fwd: FlowResult, bwd: FlowResult, ga: Grey,
-                    gb: Grey) -> tuple[list[tuple[FlowResult, FlowResult]], list[FlowResult]]:
-        """Every hypothesis of ``a`` -> ``b`` (input-size images; ``fwd``, ``bwd``: their plain results; ``ga``,
-        ``gb``: their grey levels): the ``(forward, backward)`` results, plain then the target turned by each
-        angle of ``test_rotations`` but 0 and mapped into ``b``'s own pixels (:func:`doduo.rotations.unrotate`),
-        and the forward results judged (the backward ones are not)."""
-        pairs = [(fwd, bwd), *(unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
-                               for angle in rotation_angles(self.test_rotations)[1:])]
-        return pairs, [self._judge(f, back, ga, gb, both=False)[0] for f, back in pairs]
-
-    @torch.no_grad()
-    def rotation_hypotheses(self, src: ImageLike, dst: ImageLike) -> list[FlowResult]:
-        """Every hypothesis :meth:`predict` chooses among with ``test_rotations`` = N (gate or not): the plain
-        prediction, then the target turned by 360/N, 2·360/N, ... degrees, each judged on the original pair and
-        in the target's own pixels (for :func:`doduo.rotations.most_confident`, or to inspect them)."""
-        a, b = to_pair(src, dst)
-        fwd, bwd = self._predict_bidirectional(a, b)
-        ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))
-        return self._hypotheses(a, b, fwd, bwd, ga, gb)[1]
 
     def _predict(self, src: ImageLike, dst: ImageLike, with_mask: bool = False) -> FlowResult:
         """:meth:`predict` without the confidence, in the caller's grad mode."""

@@ -25,7 +25,9 @@ from typing import Optional, Sequence
 
 import torch
 
+from .confidence import Grey, normalised_grey
 from .conventions import coords_grid, full_to_low_coords, low_to_full_coords, sample
+from .io import ImageLike, to_pair
 from .results import FlowResult
 
 
@@ -167,3 +169,42 @@ def check_gate(gate: Optional[float], margin: float) -> None:
         raise ValueError(f"rotation_gate must be None or a mean confidence in [0, 1], got {gate!r}")
     if not isinstance(margin, numbers.Real) or not 0.0 <= margin <= 1.0:
         raise ValueError(f"rotation_margin must be a confidence difference in [0, 1], got {margin!r}")
+
+
+class TestTimeRotations:
+    """The model side of test-time rotations, mixed into :class:`doduo.interface.CorrespondenceModel`: the gate's
+    judgement of a plain prediction and the turned hypotheses, from the model's own passes and judgement
+    (``_predict_bidirectional``, ``_judge``, ``_cues``, ``confidence_calibration``) and its settings
+    ``test_rotations``, ``rotation_gate``, ``rotation_margin``."""
+
+    def _sure(self, fwd: FlowResult, bwd: FlowResult, ga: Grey, gb: Grey) -> torch.Tensor:
+        """``[B]`` bool: the gate (``rotation_gate``) finds the plain results ``fwd`` (``bwd``: their backward
+        results; ``ga``, ``gb``: the images' grey levels) sure, judging them at the gate's pixels only
+        (:func:`doduo.rotations.gate_confidence` of the dense judgement, to float rounding)."""
+        check_gate(self.rotation_gate, self.rotation_margin)
+        if self.rotation_gate is None:
+            return torch.zeros(fwd.flow.shape[0], dtype=torch.bool)
+        b, _, h, w = fwd.flow.shape
+        pixels = gate_pixels(h, w).to(fwd.flow.device)[None].expand(b, -1, -1)  # [B, N, 2]
+        conf = self.confidence_calibration.confidence(self._cues(fwd, bwd, ga, gb, pixels))  # [B, N]
+        return plain_is_sure(conf.mean(-1), self.rotation_gate).cpu()
+
+    def _hypotheses(self, a: torch.Tensor, b: torch.Tensor, fwd: FlowResult, bwd: FlowResult, ga: Grey,
+                    gb: Grey) -> tuple[list[tuple[FlowResult, FlowResult]], list[FlowResult]]:
+        """Every hypothesis of ``a`` -> ``b`` (input-size images; ``fwd``, ``bwd``: their plain results; ``ga``,
+        ``gb``: their grey levels): the ``(forward, backward)`` results, plain then the target turned by each
+        angle of ``test_rotations`` but 0 and mapped into ``b``'s own pixels (:func:`doduo.rotations.unrotate`),
+        and the forward results judged (the backward ones are not)."""
+        pairs = [(fwd, bwd), *(unrotate(*self._predict_bidirectional(a, rotate_image(b, angle)), angle)
+                               for angle in rotation_angles(self.test_rotations)[1:])]
+        return pairs, [self._judge(f, back, ga, gb, both=False)[0] for f, back in pairs]
+
+    @torch.no_grad()
+    def rotation_hypotheses(self, src: ImageLike, dst: ImageLike) -> list[FlowResult]:
+        """Every hypothesis :meth:`predict` chooses among with ``test_rotations`` = N (gate or not): the plain
+        prediction, then the target turned by 360/N, 2·360/N, ... degrees, each judged on the original pair and
+        in the target's own pixels (for :func:`doduo.rotations.most_confident`, or to inspect them)."""
+        a, b = to_pair(src, dst)
+        fwd, bwd = self._predict_bidirectional(a, b)
+        ga, gb = (normalised_grey(x.to(fwd.flow.device)) for x in (a, b))
+        return self._hypotheses(a, b, fwd, bwd, ga, gb)[1]
