@@ -204,9 +204,26 @@ def test_wide_motion_score_runs(tmp_path):
     out = run("benchmarks/training/default_rotation/score.py", str(BUNDLED), "--pairs", "1", "--selection-pairs", "2",
               "--size", "64", "96", "--json", str(tmp_path / "w.json"))
     r = json.loads((tmp_path / "w.json").read_text())
-    shipped, again = r["candidates"]["shipped"], r["candidates"][BUNDLED.name]
+    shipped, again = r["candidates"]["shipped"], r["candidates"][str(BUNDLED)]
     assert shipped["as_shipped"] == again["as_shipped"]  # the bundled file loaded as shipped is the default
     assert r["selected"] == "shipped" and "selected: shipped" in out.stdout  # no gain: nothing replaces it
+
+
+def test_wide_motion_rule_can_bound_the_network_alone():
+    """``score.py --network-slack``: a candidate whose network alone got worse by more than the slack is out."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("score", ROOT / "benchmarks/training/default_rotation/score.py")
+    score = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(score)
+
+    def r(shipped_score, rotated, alone):
+        return {"as_shipped": {"score": shipped_score, "rotated_epe": rotated}, "network_alone": {"score": alone}}
+
+    results = {"shipped": r(10.0, 80.0, 18.0), "a": r(9.9, 70.0, 19.0), "b": r(9.95, 75.0, 18.1), "c": r(10.5, 60.0, 17.0)}
+    assert score.choose(results) == "a"  # the first round's rule: the lowest rotated EPE within the score bound
+    assert score.choose(results, 0.01) == "b"  # a's network alone is 5.6 % worse
+    assert score.choose(results, 0.001) == "shipped"
 
 
 def test_select_refinement_runs(tmp_path):

@@ -67,7 +67,7 @@ def main() -> None:
     rot = rotated_pairs(args.pairs, size)
     calibration = doduo.load().calibration
     results = {}
-    for name, path in [("shipped", str(bundled_weights())), *((Path(w).name, w) for w in args.weights)]:
+    for name, path in [("shipped", str(bundled_weights())), *((w, w) for w in args.weights)]:  # named by their paths
         start = time.perf_counter()
         results[name] = {"path": path, "as_shipped": scores(as_shipped(path, calibration), sel, rot),
                          "network_alone": scores(doduo.load(path), sel, rot)}

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Issue 23, item 2, second round (the rule: docs/training.md, "Wide motion, mixed with ordinary motion", written
+# before these runs started), as run on 2026-12-24: the two mixed runs side by side (one core each, about 35 and
+# 50 min), the distillation run at low priority, then the scoring of the first two runs' candidates (about 15 min).
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+D=benchmarks/training/default_rotation_mixed
+PATH=.venv/bin:$PATH
+doduo train run configs/default_rotation_mixed.yaml > /tmp/default_rotation_mixed.log 2>&1 &
+doduo train run configs/default_rotation_mixed_from_shipped.yaml > /tmp/default_rotation_mixed_from_shipped.log 2>&1 &
+nice -n 19 doduo train run configs/default_distill.yaml > /tmp/default_distill.log 2>&1 &
+wait %1 %2
+M=runs/default_rotation_mixed S=runs/default_rotation_mixed_from_shipped
+python benchmarks/training/default_rotation/score.py --network-slack 0.01 \
+    benchmarks/training/default_rotation/candidate_step1500.safetensors \
+    $M/snapshots/step_000400.safetensors $M/model.safetensors \
+    $S/snapshots/step_000400.safetensors $S/snapshots/step_000800.safetensors $S/model.safetensors \
+    --json $D/scores.json | tee $D/scores.log
+wait
