@@ -15,6 +15,8 @@ The rule picks the lowest rotated-set error among the passing candidates if it i
 plain model's (ties: smaller N, lower τ, larger m), else none. Usage (about 15 min on 2 cores):
 
     python benchmarks/rotation/select_rotation_gate.py --json benchmarks/rotation/selection_gate.json
+    python benchmarks/rotation/select_rotation_gate.py --margins 0 0.025 0.05 0.075 0.1 \
+        --json benchmarks/rotation/selection_gate_margins.json          # the finer margins' rule
 """
 from __future__ import annotations
 
@@ -37,9 +39,9 @@ GATES = (0.1, 0.2, 0.3, 0.4, 0.5)
 MARGINS = (0.0, 0.1)
 
 
-def candidates() -> list[tuple[int, Optional[float], float]]:
+def candidates(margins: tuple[float, ...] = MARGINS) -> list[tuple[int, Optional[float], float]]:
     """The plain model (1, None, 0) then every (N, τ, m) of the rule, in its tie-breaking order."""
-    return [(1, None, 0.0)] + [(n, g, m) for n, g, m in itertools.product(NS, GATES, sorted(MARGINS, reverse=True))]
+    return [(1, None, 0.0)] + [(n, g, m) for n, g, m in itertools.product(NS, GATES, sorted(margins, reverse=True))]
 
 
 def key(c: tuple) -> str:
@@ -67,13 +69,13 @@ class Pooled:
                 "within_1": self.within_1 / max(self.n, 1), "pairs_turned": self.turned, "pairs": self.pairs}
 
 
-def score_set(model, pairs: list, stats: dict, log: list, name: str) -> None:
+def score_set(model, pairs: list, stats: dict, log: list, name: str, margins: tuple[float, ...] = MARGINS) -> None:
     """Add every candidate's errors on ``pairs`` to ``stats[candidate key][name]``; per-pair confidences to ``log``."""
     for i, p in enumerate(pairs):
         hyps = model.rotation_hypotheses(p.src, p.dst)  # [plain, 45°, 90°, ...], judged
         means = [float(h.confidence.mean()) for h in hyps]
         log.append({"set": name, "pair": i, "mean_confidence": [round(c, 4) for c in means]})
-        for c in candidates():
+        for c in candidates(margins):
             n, gate, margin = c
             chosen_from = hyps[:: ANGLES // n]  # N = 8: all; 4: 0/90/180/270°; 1: the plain one
             res = most_confident(chosen_from, "image", gate, margin)
@@ -82,10 +84,10 @@ def score_set(model, pairs: list, stats: dict, log: list, name: str) -> None:
             stats[key(c)].setdefault(name, Pooled()).add(err, turned)
 
 
-def choose(results: dict) -> Optional[str]:
+def choose(results: dict, margins: tuple[float, ...] = MARGINS) -> Optional[str]:
     """The rule (module docstring) on ``{key: {"score", "rotated_epe"}}``: the chosen key, or None."""
     plain = results["plain"]
-    passing = [key(c) for c in candidates()[1:] if results[key(c)]["score"] <= plain["score"] * (1 + SCORE_SLACK)]
+    passing = [key(c) for c in candidates(margins)[1:] if results[key(c)]["score"] <= plain["score"] * (1 + SCORE_SLACK)]
     if not passing:
         return None
     best = min(passing, key=lambda k: results[k]["rotated_epe"])  # min keeps the first of ties: the rule's order
@@ -93,16 +95,20 @@ def choose(results: dict) -> Optional[str]:
 
 
 def main() -> None:
-    args = set_options(__doc__).parse_args()
+    ap = set_options(__doc__)
+    ap.add_argument("--margins", type=float, nargs="+", default=list(MARGINS),
+                    help="margins m of the candidates (default: the first rule's 0 and 0.1)")
+    args = ap.parse_args()
+    margins = tuple(args.margins)
     size = tuple(args.size)
     start = time.perf_counter()
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     sets = {"synthetic": sel["synthetic"], "shift": sel["shift"], "rotated": rotated_pairs(args.pairs, size)}
     model = doduo.load(test_rotations=ANGLES)
-    stats: dict = {key(c): {} for c in candidates()}
+    stats: dict = {key(c): {} for c in candidates(margins)}
     log: list = []
     for name, pairs in sets.items():
-        score_set(model, pairs, stats, log, name)
+        score_set(model, pairs, stats, log, name, margins)
         print(f"{name}: {len(pairs)} pairs scored ({time.perf_counter() - start:.0f} s)", flush=True)
     results = {}
     for k, per_set in stats.items():
@@ -112,10 +118,10 @@ def main() -> None:
         print(f"{k}: selection score {results[k]['score']:.3f} px, rotated set EPE {results[k]['rotated_epe']:.2f} px "
               f"(within 8 px {100 * results[k]['rotated_within_8']:.1f} %); turned pairs: "
               + ", ".join(f"{name} {v['pairs_turned']}/{v['pairs']}" for name, v in s.items()), flush=True)
-    picked = choose(results)
+    picked = choose(results, margins)
     print(f"selected: {picked or 'no gate (the plain model stays)'}")
     with open(args.json, "w") as f:
-        json.dump({"size": list(size), "rotated_pairs": args.pairs, "ranges": vars(ROTATED) | {"scale": list(ROTATED.scale)},
+        json.dump({"size": list(size), "rotated_pairs": args.pairs, "ranges": vars(ROTATED) | {"scale": list(ROTATED.scale)}, "margins": list(margins),
                    "candidates": results, "selected": picked, "per_pair": log,
                    "seconds": round(time.perf_counter() - start, 1)}, f, indent=1)
 
