@@ -17,6 +17,8 @@ plain model's (ties: smaller N, lower τ, larger m), else none. Usage (about 15 
     python benchmarks/rotation/select_rotation_gate.py --json benchmarks/rotation/selection_gate.json
     python benchmarks/rotation/select_rotation_gate.py --margins 0 0.025 0.05 0.075 0.1 \
         --json benchmarks/rotation/selection_gate_margins.json          # the finer margins' rule
+    python benchmarks/rotation/select_rotation_gate.py --margins 0 0.025 0.05 0.075 0.1 --moderate 24 \
+        --incumbent "N=8 gate=0.1 margin=0.1" --json benchmarks/rotation/selection_gate_moderate.json  # with moderate rolls
 """
 from __future__ import annotations
 
@@ -31,7 +33,7 @@ import torch
 import doduo
 from doduo.rotations import most_confident
 from doduo.train.validate import selection_pairs
-from select_test_rotations import MIN_GAIN, ROTATED, SCORE_SLACK, rotated_pairs, set_options
+from select_test_rotations import MIN_GAIN, MODERATE, ROTATED, SCORE_SLACK, rotated_pairs, set_options
 
 ANGLES = 8  # hypotheses computed once; N = 4 takes every other one
 NS = (4, 8)
@@ -84,12 +86,22 @@ def score_set(model, pairs: list, stats: dict, log: list, name: str, margins: tu
             stats[key(c)].setdefault(name, Pooled()).add(err, turned)
 
 
-def choose(results: dict, margins: tuple[float, ...] = MARGINS) -> Optional[str]:
-    """The rule (module docstring) on ``{key: {"score", "rotated_epe"}}``: the chosen key, or None."""
+def choose(results: dict, margins: tuple[float, ...] = MARGINS, incumbent: Optional[str] = None) -> Optional[str]:
+    """The rule (module docstring) on ``{key: {"score", "rotated_epe"}}``: the chosen key, or None.
+
+    With a moderate-roll set (``"moderate_epe"`` in the results; docs/training.md, "A moderate-roll selection
+    set"), the error ranked is the mean of the two rotated sets' and a candidate must beat ``incumbent``'s
+    (the current default) by more than 5 % to replace it (else the incumbent is returned)."""
     plain = results["plain"]
     passing = [key(c) for c in candidates(margins)[1:] if results[key(c)]["score"] <= plain["score"] * (1 + SCORE_SLACK)]
     if not passing:
         return None
+    if "moderate_epe" in plain:
+        def err(k: str) -> float:
+            return 0.5 * (results[k]["rotated_epe"] + results[k]["moderate_epe"])
+
+        best = min(passing, key=err)  # min keeps the first of ties: the rule's order
+        return best if incumbent is None or err(best) < err(incumbent) * (1 - MIN_GAIN) else incumbent
     best = min(passing, key=lambda k: results[k]["rotated_epe"])  # min keeps the first of ties: the rule's order
     return best if results[best]["rotated_epe"] < plain["rotated_epe"] * (1 - MIN_GAIN) else None
 
@@ -98,12 +110,17 @@ def main() -> None:
     ap = set_options(__doc__)
     ap.add_argument("--margins", type=float, nargs="+", default=list(MARGINS),
                     help="margins m of the candidates (default: the first rule's 0 and 0.1)")
+    ap.add_argument("--moderate", type=int, default=0,
+                    help="pairs of the moderate-roll selection set (rolls up to 60°, zoom x0.7-1.4); 0 = none")
+    ap.add_argument("--incumbent", default=None, help="the current default's candidate key, e.g. 'N=8 gate=0.1 margin=0.1'")
     args = ap.parse_args()
     margins = tuple(args.margins)
     size = tuple(args.size)
     start = time.perf_counter()
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     sets = {"synthetic": sel["synthetic"], "shift": sel["shift"], "rotated": rotated_pairs(args.pairs, size)}
+    if args.moderate:
+        sets["moderate"] = rotated_pairs(args.moderate, size, seed=23, ranges=MODERATE)
     model = doduo.load(test_rotations=ANGLES)
     stats: dict = {key(c): {} for c in candidates(margins)}
     log: list = []
@@ -115,10 +132,13 @@ def main() -> None:
         s = {name: pooled.summary() for name, pooled in per_set.items()}
         results[k] = {"score": 0.5 * (s["synthetic"]["epe"] + s["shift"]["epe"]), "rotated_epe": s["rotated"]["epe"],
                       "rotated_within_8": s["rotated"]["within_8"], "sets": s}
-        print(f"{k}: selection score {results[k]['score']:.3f} px, rotated set EPE {results[k]['rotated_epe']:.2f} px "
+        if "moderate" in s:
+            results[k] |= {"moderate_epe": s["moderate"]["epe"], "moderate_within_8": s["moderate"]["within_8"]}
+        moderate = f", moderate set EPE {results[k]['moderate_epe']:.2f} px" if "moderate_epe" in results[k] else ""
+        print(f"{k}: selection score {results[k]['score']:.3f} px, rotated set EPE {results[k]['rotated_epe']:.2f} px{moderate} "
               f"(within 8 px {100 * results[k]['rotated_within_8']:.1f} %); turned pairs: "
               + ", ".join(f"{name} {v['pairs_turned']}/{v['pairs']}" for name, v in s.items()), flush=True)
-    picked = choose(results, margins)
+    picked = choose(results, margins, args.incumbent)
     print(f"selected: {picked or 'no gate (the plain model stays)'}")
     with open(args.json, "w") as f:
         json.dump({"size": list(size), "rotated_pairs": args.pairs, "ranges": vars(ROTATED) | {"scale": list(ROTATED.scale)}, "margins": list(margins),

@@ -31,15 +31,17 @@ from doduo.train.validate import SELECTION_HOLDOUT_EVERY, SELECTION_PHOTO_DIRS, 
 
 CANDIDATES = (1, 4, 8)
 ROTATED = MotionRanges(max_rotation=180.0, scale=(0.5, 2.0), max_layers=0, nonrigid=0.0)  # whole frame, lighting on
+MODERATE = MotionRanges(max_rotation=60.0, scale=(0.7, 1.4), max_layers=0, nonrigid=0.0)  # rolls up to 60°, zoom x0.7-1.4
 SCORE_SLACK = 0.01  # the selection score may grow by at most 1 %
 MIN_GAIN = 0.05  # a rotated-set error at least 5 % lower than the plain model's
 
 
-def rotated_pairs(n: int, size: tuple[int, int], seed: int = 11) -> list:
-    """``n`` rotated-and-zoomed pairs of the held-out selection photos (exact flow, validity)."""
+def rotated_pairs(n: int, size: tuple[int, int], seed: int = 11, ranges: MotionRanges = ROTATED) -> list:
+    """``n`` rotated-and-zoomed pairs of the held-out selection photos (exact flow, validity); ``ranges``: the
+    rotated selection set's (default) or :data:`MODERATE`, the moderate-roll set's (seed 23)."""
     photos = PhotoCollection(list(SELECTION_PHOTO_DIRS))
     syn = SyntheticConfig(photo_dirs=list(SELECTION_PHOTO_DIRS), holdout_every=SELECTION_HOLDOUT_EVERY)
-    return validation_pairs(photos, syn, size, n=n, seed=seed, ranges=ROTATED)
+    return validation_pairs(photos, syn, size, n=n, seed=seed, ranges=ranges)
 
 
 def choose(results: dict) -> int:
