@@ -198,6 +198,35 @@ def test_select_rotation_gate_runs(tmp_path):
     cost = run("benchmarks/rotation/gate/cost_check.py", "--sizes", "64x96", "--rounds", "1")
     line = next(t for t in cost.stdout.splitlines() if t.startswith("64x96: gate confidence"))
     assert "same flow: True" in line or "sure: no turn" not in line  # a pair the gate is sure of: the plain flow
+    out = run("benchmarks/rotation/select_rotation_gate.py", "--pairs", "1", "--selection-pairs", "2", "--size", "64", "96",
+              "--margins", "0", "0.05", "--moderate", "1", "--incumbent", "N=8 gate=0.1 margin=0.05", "--json", str(tmp_path / "m.json"))
+    r = json.loads((tmp_path / "m.json").read_text())
+    assert len(r["candidates"]) == 21 and r["margins"] == [0.0, 0.05]
+    assert all(v["moderate_epe"] > 0 for v in r["candidates"].values())
+    assert r["selected"] is not None and r["selected"] in r["candidates"]  # with an incumbent: it or a better one
+
+
+def test_gate_rule_with_the_moderate_set_keeps_the_incumbent_unless_clearly_better():
+    import importlib.util
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks" / "rotation"))
+    spec = importlib.util.spec_from_file_location("gate", ROOT / "benchmarks/rotation/select_rotation_gate.py")
+    gate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gate)
+    keys = [gate.key(c) for c in gate.candidates((0.0, 0.1))]
+
+    def results(better: str, mean: float) -> dict:
+        r = {k: {"score": 10.0, "rotated_epe": 80.0, "moderate_epe": 20.0} for k in keys}  # mean 50 everywhere
+        r[better] = {"score": 10.0, "rotated_epe": mean, "moderate_epe": mean}
+        return r
+
+    inc = "N=8 gate=0.1 margin=0.1"
+    assert gate.choose(results("N=4 gate=0.2 margin=0.0", 48.0), (0.0, 0.1), inc) == inc  # 4 % better: not enough
+    assert gate.choose(results("N=4 gate=0.2 margin=0.0", 45.0), (0.0, 0.1), inc) == "N=4 gate=0.2 margin=0.0"
+    worse = results("N=4 gate=0.2 margin=0.0", 10.0)
+    worse["N=4 gate=0.2 margin=0.0"]["score"] = 10.2  # +2 %: fails the selection bound
+    assert gate.choose(worse, (0.0, 0.1), inc) == inc
 
 
 def test_wide_motion_score_runs(tmp_path):
