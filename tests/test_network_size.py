@@ -63,7 +63,7 @@ def test_the_default_runs_its_network_at_its_own_size_and_refines_at_the_input_s
     assert set(opts) == {"max_side", "prior_stride", "test_rotations", "rotation_gate", "rotation_margin"}
     m = fast_default
     assert m.max_side == opts["max_side"] and m.net.prior_stride == opts["prior_stride"]
-    assert (m.test_rotations, m.rotation_gate, m.rotation_margin) == (8, 0.1, 0.1)  # docs/training.md's gated rotations
+    assert (m.test_rotations, m.rotation_gate, m.rotation_margin) == (8, 0.2, 0.05)  # docs/training.md's gated rotations
     assert doduo.load(refine=None).test_rotations == 1  # chosen for the refined default only
     for h, w in ((480, 848), (1080, 1920)):
         side = m.max_side(max(h, w))  # 256 up to 1024-px inputs, then a quarter of the side

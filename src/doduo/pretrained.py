@@ -22,10 +22,10 @@ DEFAULT_SOURCE = BundledFile(DEFAULT_WEIGHTS)
 # (at most 512), the prior on the 1/16 grid; the network finds the large displacement at this size, DIS
 # makes it pixel-precise at the input size
 DEFAULT_NETWORK_SIZE = {"max_side": GrowingSide(256, 0.25, 512), "prior_stride": 16}
-# the refined default's test-time rotations (docs/training.md, "Gated test-time rotations"): the target also
-# tried turned every 45 degrees, but only for an image whose plain mean confidence is below 0.1, and a turned
-# answer kept only when its mean confidence is higher by more than 0.1
-DEFAULT_ROTATIONS = {"test_rotations": 8, "rotation_gate": 0.1, "rotation_margin": 0.1}
+# the refined default's test-time rotations (docs/training.md, "Gated test-time rotations" and "A moderate-roll
+# selection set"): the target also tried turned every 45 degrees, but only for an image whose plain mean
+# confidence is below 0.2, and a turned answer kept only when its mean confidence is higher by more than 0.05
+DEFAULT_ROTATIONS = {"test_rotations": 8, "rotation_gate": 0.2, "rotation_margin": 0.05}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
