@@ -11,3 +11,4 @@ G=(--test-rotations 8 --rotation-gate 0.2 --rotation-margin 0.05)
 doduo eval flow --methods doduo "${G[@]}" --threads 2 --json $D/flow.json --markdown $D/flow.md --quiet
 doduo eval articulation --n 30 --seed 0 --threads 1 --methods doduo "${G[@]}" --json $D/articulation.json --markdown $D/articulation.md
 doduo eval manipulation --task all --episodes 10 --methods doduo "${G[@]}" --json $D/manipulation.json > $D/manipulation.log 2>&1
+OMP_NUM_THREADS=1 python benchmarks/heldout/aloe.py --methods doduo > $D/aloe.log  # run after the default was changed
