@@ -107,16 +107,19 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--prior-stride", type=int, choices=(8, 16), default=None,
                    help="input pixels per semantic-prior token of a Doduo network: 8 = one per flow cell (the paper's), "
                         "16 = a grid half as fine (4x fewer tokens); default: the model's own (16 for doduo refined, else 8)")
+    from ..pretrained import DEFAULT_ROTATIONS  # the refined default's, named in the help
+
+    n, gate, margin = (DEFAULT_ROTATIONS[k] for k in ("test_rotations", "rotation_gate", "rotation_margin"))
     g.add_argument("--test-rotations", type=positive_int, default=None, metavar="N",
                    help="also try the target turned by every 360/N degrees and keep the most confident answer "
                         "(4: every 90, 8: every 45; up to N times the cost); 1 = none; default: the model's own "
-                        "(8 for doduo refined, gated at 0.1 with a margin of 0.1; 1 otherwise)")
+                        f"({n} for doduo refined, gated at {gate} with a margin of {margin}; 1 otherwise)")
     g.add_argument("--rotation-gate", type=unit_float, default=None, metavar="C",
                    help="with --test-rotations: try the turns only for images whose plain mean confidence is below C "
-                        "(the others cost one prediction); default: the model's own (0.1 for doduo refined, else always)")
+                        f"(the others cost one prediction); default: the model's own ({gate} for doduo refined, else always)")
     g.add_argument("--rotation-margin", type=unit_float, default=None, metavar="M",
                    help="with --test-rotations: a turned answer replaces the plain one only when its mean confidence "
-                        "is higher by more than M; default: the model's own (0.1 for doduo refined, else 0)")
+                        f"is higher by more than M; default: the model's own ({margin} for doduo refined, else 0)")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
