@@ -17,3 +17,12 @@ python benchmarks/training/default_rotation/score.py --network-slack 0.01 \
     $S/snapshots/step_000400.safetensors $S/snapshots/step_000800.safetensors $S/model.safetensors \
     --json $D/scores.json | tee $D/scores.log
 wait
+# the distillation run's candidates (its rule: "scored afterwards, against the network shipped by then": the default
+# then had gate 0.2, margin 0.05, so "as shipped" uses them for every row of this file), about 5 min
+python benchmarks/training/default_rotation/score.py --network-slack 0.01 runs/default_distill/snapshots/step_000500.safetensors \
+    runs/default_distill/model.safetensors --json $D/scores_distill.json | tee $D/scores_distill.log
+# for information only (no choice rests on it): the networks alone of the shipped weights and of the distillation run's final
+for w in src/doduo/weights/doduo_dinov2s14.safetensors runs/default_distill/model.safetensors; do
+  OMP_NUM_THREADS=1 doduo eval flow --only castle motorcycle stress --methods doduo --model $w --refine none --threads 2 \
+      --json $D/network_alone_$(basename $(dirname $w)).json --markdown $D/network_alone_$(basename $(dirname $w)).md --quiet
+done
