@@ -22,7 +22,7 @@ wait
 python benchmarks/training/default_rotation/score.py --network-slack 0.01 runs/default_distill/snapshots/step_000500.safetensors \
     runs/default_distill/model.safetensors --json $D/scores_distill.json | tee $D/scores_distill.log
 # for information only (no choice rests on it): the networks alone of the shipped weights and of the distillation run's final
-for w in src/doduo/weights/doduo_dinov2s14.safetensors runs/default_distill/model.safetensors; do
-  OMP_NUM_THREADS=1 doduo eval flow --only castle motorcycle stress --methods doduo --model $w --refine none --threads 2 \
-      --json $D/network_alone_$(basename $(dirname $w)).json --markdown $D/network_alone_$(basename $(dirname $w)).md --quiet
+for pair in shipped=src/doduo/weights/doduo_dinov2s14.safetensors distill_final=runs/default_distill/model.safetensors; do
+  OMP_NUM_THREADS=1 doduo eval flow --only castle motorcycle stress --methods doduo --model "${pair#*=}" --refine none --threads 2 \
+      --json "$D/network_alone_${pair%%=*}.json" --markdown "$D/network_alone_${pair%%=*}.md" --quiet
 done
