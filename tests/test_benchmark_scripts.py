@@ -227,6 +227,8 @@ def test_gate_rule_with_the_moderate_set_keeps_the_incumbent_unless_clearly_bett
     worse = results("N=4 gate=0.2 margin=0.0", 10.0)
     worse["N=4 gate=0.2 margin=0.0"]["score"] = 10.2  # +2 %: fails the selection bound
     assert gate.choose(worse, (0.0, 0.1), inc) == inc
+    assert gate.choose(results("N=4 gate=0.2 margin=0.0", 48.0), (0.0, 0.1)) is None  # no incumbent: 4 % below plain
+    assert gate.choose(results("N=4 gate=0.2 margin=0.0", 45.0), (0.0, 0.1)) == "N=4 gate=0.2 margin=0.0"
 
 
 def test_wide_motion_score_runs(tmp_path):

@@ -90,20 +90,20 @@ def choose(results: dict, margins: tuple[float, ...] = MARGINS, incumbent: Optio
     """The rule (module docstring) on ``{key: {"score", "rotated_epe"}}``: the chosen key, or None.
 
     With a moderate-roll set (``"moderate_epe"`` in the results; docs/training.md, "A moderate-roll selection
-    set"), the error ranked is the mean of the two rotated sets' and a candidate must beat ``incumbent``'s
-    (the current default) by more than 5 % to replace it (else the incumbent is returned)."""
+    set"), the error ranked is the mean of the two rotated sets'. The winner must beat ``incumbent``'s error
+    (the current default; without one, the plain model's) by more than 5 %, else the incumbent stays (None:
+    no gate)."""
     plain = results["plain"]
     passing = [key(c) for c in candidates(margins)[1:] if results[key(c)]["score"] <= plain["score"] * (1 + SCORE_SLACK)]
     if not passing:
-        return None
-    if "moderate_epe" in plain:
-        def err(k: str) -> float:
-            return 0.5 * (results[k]["rotated_epe"] + results[k]["moderate_epe"])
+        return incumbent
 
-        best = min(passing, key=err)  # min keeps the first of ties: the rule's order
-        return best if incumbent is None or err(best) < err(incumbent) * (1 - MIN_GAIN) else incumbent
-    best = min(passing, key=lambda k: results[k]["rotated_epe"])  # min keeps the first of ties: the rule's order
-    return best if results[best]["rotated_epe"] < plain["rotated_epe"] * (1 - MIN_GAIN) else None
+    def err(k: str) -> float:
+        r = results[k]
+        return 0.5 * (r["rotated_epe"] + r["moderate_epe"]) if "moderate_epe" in r else r["rotated_epe"]
+
+    best = min(passing, key=err)  # min keeps the first of ties: the rule's order
+    return best if err(best) < err(incumbent or "plain") * (1 - MIN_GAIN) else incumbent
 
 
 def main() -> None:
