@@ -257,6 +257,24 @@ def test_wide_motion_rule_can_bound_the_network_alone():
     assert score.choose(results, 0.001) == "shipped"
 
 
+def test_network_rule_wants_the_network_alone_better_and_the_default_kept():
+    """``score.py --rule network``: the network alone > 1 % better, the shipped default's two scores within 1 %."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("score", ROOT / "benchmarks/training/default_rotation/score.py")
+    score = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(score)
+
+    def r(shipped_score, rotated, alone):
+        return {"as_shipped": {"score": shipped_score, "rotated_epe": rotated}, "network_alone": {"score": alone}}
+
+    results = {"shipped": r(10.0, 80.0, 18.0), "a": r(10.05, 80.5, 17.5), "b": r(10.0, 79.0, 17.9),
+               "c": r(10.2, 70.0, 16.0), "d": r(9.0, 81.0, 16.0)}
+    assert score.choose_network(results) == "a"  # b gains only 0.6 %; c's score and d's rotated EPE grow > 1 %
+    del results["a"]
+    assert score.choose_network(results) == "shipped"
+
+
 def test_select_refinement_runs(tmp_path):
     out = run("benchmarks/refinement/select_refinement.py", "--json", str(tmp_path / "r.json"), "--pairs", "2", "--size", "64", "96")
     r = json.loads((tmp_path / "r.json").read_text())

@@ -52,6 +52,18 @@ def choose(results: dict, network_slack: "float | None" = None) -> str:
     return min(ok, key=lambda k: results[k]["as_shipped"]["rotated_epe"]) if ok else "shipped"
 
 
+def choose_network(results: dict, slack: float = SCORE_SLACK, min_gain: float = 0.01) -> str:
+    """The rule of "A long distillation run" (docs/training.md): a candidate replaces the shipped network if, as
+    shipped, its selection score and its rotated-set EPE each grow by at most ``slack`` and the network alone's
+    selection score is more than ``min_gain`` lower; among those, the lowest network-alone score."""
+    ref, net = results["shipped"]["as_shipped"], results["shipped"]["network_alone"]
+    ok = [k for k, r in results.items() if k != "shipped"
+          and r["as_shipped"]["score"] <= ref["score"] * (1 + slack)
+          and r["as_shipped"]["rotated_epe"] <= ref["rotated_epe"] * (1 + slack)
+          and r["network_alone"]["score"] < net["score"] * (1 - min_gain)]
+    return min(ok, key=lambda k: results[k]["network_alone"]["score"]) if ok else "shipped"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("weights", nargs="*", help="candidate weights files (the shipped network is always scored)")
@@ -61,6 +73,9 @@ def main() -> None:
     ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"))
     ap.add_argument("--network-slack", type=float, default=None,
                     help="also bound the network alone's selection score growth by this share (e.g. 0.01)")
+    ap.add_argument("--rule", choices=("rotation", "network"), default="rotation",
+                    help="rotation: the wide-motion rules (choose); network: the long distillation run's rule "
+                         "(choose_network)")
     args = ap.parse_args()
     size = tuple(args.size)
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
@@ -75,9 +90,10 @@ def main() -> None:
         print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px; "
               f"network alone score {r['network_alone']['score']:.3f} px, rotated EPE {r['network_alone']['rotated_epe']:.2f} px "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
-    picked = choose(results, args.network_slack)
+    picked = choose(results, args.network_slack) if args.rule == "rotation" else choose_network(results)
     print(f"selected: {picked}")
-    Path(args.json).write_text(json.dumps({"size": list(size), "network_slack": args.network_slack, "candidates": results,
+    Path(args.json).write_text(json.dumps({"size": list(size), "rule": args.rule, "network_slack": args.network_slack,
+                                           "candidates": results,
                                            "selected": picked}, indent=1))
 
 
