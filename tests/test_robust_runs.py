@@ -140,3 +140,37 @@ def test_kill_inside_the_checkpoint_write_then_load_and_resume(tmp_path, video):
     assert done.returncode == 0, done.stderr
     assert _steps(run) == [1, 2, 3, 4] and not list(run.glob(".*.tmp*"))
     assert torch.load(run / "last.pt", weights_only=True)["step"] == 4 and (run / "model.safetensors").is_file()
+
+
+def test_resume_refuses_a_changed_teacher(tmp_path):
+    """The teacher's sha256 is recorded when a distillation run starts; a resume with another file at that path is
+    refused (its labels would come from another model), a changed ``model.init`` alone is not (it only seeds step 0)."""
+    import hashlib
+    import json
+
+    from doduo.train.run_folder import INPUTS, check_run_folder, start_run_folder
+
+    teacher, init = tmp_path / "teacher.safetensors", tmp_path / "init.safetensors"
+    teacher.write_bytes(b"teacher weights")
+    init.write_bytes(b"init weights")
+    run = tmp_path / "run"
+    cfg = load_config(None, [f"out_dir={run}", "loss.distill=1.0", f"loss.teacher={teacher}", f"model.init={init}"])
+    start_run_folder(run, cfg, resume=False, overwrite=False, changes=[], step=0)
+    record = json.loads((run / INPUTS).read_text())
+    assert record["loss.teacher"] == {"path": str(teacher), "sha256": hashlib.sha256(b"teacher weights").hexdigest()}
+    assert record["model.init"]["sha256"] == hashlib.sha256(b"init weights").hexdigest()
+    assert check_run_folder(run, cfg, resume=True) == []
+    init.write_bytes(b"other init")
+    assert check_run_folder(run, cfg, resume=True) == []
+    teacher.write_bytes(b"a retrained teacher")
+    with pytest.raises(RunFolderError, match=r"--resume: the teacher .*teacher.safetensors is not the file the run "
+                                             r"started with.*put that file back"):
+        check_run_folder(run, cfg, resume=True)
+    teacher.unlink()
+    with pytest.raises(RunFolderError, match="now missing"):
+        check_run_folder(run, cfg, resume=True)
+    teacher.write_bytes(b"teacher weights")
+    start_run_folder(run, cfg, resume=True, overwrite=False, changes=[], step=5)
+    assert json.loads((run / INPUTS).read_text()) == record  # a resume never rewrites the fingerprints
+    assert check_run_folder(run, load_config(None, [f"out_dir={run}", f"model.init={init}"]), resume=True,
+                            allow_config_change=True)  # no teacher any more: a config change, not a teacher check

@@ -6,10 +6,15 @@
 * ``--resume`` compares the config with the one the run was trained with (its latest record) and
   refuses when they differ; with ``--allow-config-change`` the new config is written beside the
   old record as ``config.resume_step{N}.yaml`` and ``config.yaml`` is never rewritten.
+* The files the run reads besides its data are fingerprinted when it starts (:data:`INPUTS`: the
+  sha256 of ``model.init`` and, with ``loss.distill``, of the teacher). A resume refuses when the teacher
+  file changed (the labels of the steps still to come would come from another model); ``model.init``
+  only matters at step 0 and is recorded for the run's provenance.
 * Temporary files a killed process left (``.last.pt.tmp*``, ...) are removed on start and resume.
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -17,11 +22,13 @@ from pathlib import Path
 from typing import Any, Union
 
 from ..atomic import atomic_write, remove_stale_temps
+from ..eval.fingerprint import file_sha256
 from .config import TrainConfig, load_config, save_config, to_dict
 
 RUN_FILES = ("last.pt", "metrics.csv", "model.safetensors")  # their presence means "a run lives here"
-RUN_EXTRAS = ("model.json", "tb", "snapshots")
+RUN_EXTRAS = ("model.json", "tb", "snapshots", "inputs.json")
 RECORD = "config.yaml"
+INPUTS = "inputs.json"  # {setting: {"path", "sha256"}} of the files the run reads besides its data
 EXECUTION_KEYS = ("progress", "threads", "out_dir")  # may differ on resume: they do not change what is trained
 _RESUME_RECORD = re.compile(r"config\.resume_step(\d+)\.yaml")
 
@@ -69,6 +76,39 @@ def config_changes(out_dir: Union[str, os.PathLike], cfg: TrainConfig) -> list[s
             if old.get(k) != new.get(k) and k not in EXECUTION_KEYS]
 
 
+def input_files(cfg: TrainConfig) -> dict[str, str]:
+    """The weights files the run reads besides its data, by setting: ``model.init`` and the teacher."""
+    files = {"model.init": cfg.model.init} if cfg.model.init else {}
+    if cfg.loss.distill > 0 and (cfg.loss.teacher or cfg.model.init):
+        files["loss.teacher"] = cfg.loss.teacher or cfg.model.init
+    return files
+
+
+def input_digests(cfg: TrainConfig) -> dict[str, dict[str, str]]:
+    """``{setting: {"path", "sha256"}}`` for :func:`input_files` (files that do not exist are left out)."""
+    return {k: {"path": str(v), "sha256": file_sha256(v)} for k, v in input_files(cfg).items() if Path(v).is_file()}
+
+
+def teacher_changed(out_dir: Union[str, os.PathLike], cfg: TrainConfig) -> "str | None":
+    """Why the run in ``out_dir`` may not resume with ``cfg``'s teacher (None when it may: same file, no
+    teacher, or a run recorded before fingerprints were kept)."""
+    record = Path(out_dir) / INPUTS
+    if "loss.teacher" not in input_files(cfg) or not record.is_file():
+        return None
+    try:
+        old = json.loads(record.read_text()).get("loss.teacher")
+    except (ValueError, OSError) as exc:
+        return f"cannot read {record} ({exc}); restore it, or start a new run in another out_dir"
+    if old is None:
+        return None
+    path = input_files(cfg)["loss.teacher"]
+    now = file_sha256(path) if Path(path).is_file() else "missing"
+    if now == old["sha256"]:
+        return None
+    return (f"the teacher {path} is not the file the run started with (sha256 {old['sha256'][:12]}..., now "
+            f"{now[:12]}...); put that file back (or set loss.teacher to a copy of it) and resume")
+
+
 def check_run_folder(out_dir: Union[str, os.PathLike], cfg: TrainConfig, resume: bool, overwrite: bool = False,
                      allow_config_change: bool = False) -> list[str]:
     """Raise :class:`RunFolderError` unless the run may start as asked; returns the accepted config changes.
@@ -86,6 +126,8 @@ def check_run_folder(out_dir: Union[str, os.PathLike], cfg: TrainConfig, resume:
             shown = "; ".join(changes[:4]) + (f"; ... ({len(changes)} in all)" if len(changes) > 4 else "")
             raise RunFolderError(f"--resume: the config differs from the one {out} was trained with ({shown}); resume "
                                  "with that config, or add --allow-config-change to go on with the new one")
+        if (why := teacher_changed(out, cfg)) is not None:
+            raise RunFolderError(f"--resume: {why}")
         return changes
     found = existing_run(out)
     if found and not overwrite:
@@ -110,6 +152,9 @@ def start_run_folder(out_dir: Union[str, os.PathLike], cfg: TrainConfig, resume:
             p.unlink()
     remove_stale_temps(out)
     remove_stale_temps(out / "snapshots")
+    if not resume:  # fingerprinted once, when the run starts (a resume cannot know what an older run read)
+        with atomic_write(out / INPUTS) as tmp:
+            Path(tmp).write_text(json.dumps(input_digests(cfg), indent=1))
     (out / "metrics.csv.tmp").unlink(missing_ok=True)  # the name older versions used
     if resume and not changes and (out / RECORD).is_file():
         return  # the record stays as written when the run started
