@@ -38,6 +38,7 @@ RUN = {
     "benchmarks/rotation/select_test_rotations.py": "test_select_test_rotations_runs",
     "benchmarks/rotation/select_rotation_gate.py": "test_select_rotation_gate_runs",
     "benchmarks/rotation/gate/cost_check.py": "test_select_rotation_gate_runs",
+    "benchmarks/rotation/castle_by_angle.py": "test_castle_by_angle_runs",
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
@@ -328,3 +329,32 @@ def test_ablations_scores_the_init_row(tmp_path):
     assert row["record"]["weights"][str(BUNDLED)]["sha256"] == file_sha256(BUNDLED)
     assert all(v is not None for v in row["metrics"].values())
     assert "| init: init weights, no training (reference) |" in (tmp_path / "out" / "table.md").read_text()
+
+
+def test_castle_by_angle_runs(tmp_path):
+    """Castle-simu's frames grouped by the camera's rotation from frame 1 (the committed record's bins), DIS scored."""
+    from doduo.eval.castle import DEFAULT_ROOT
+
+    if not Path(DEFAULT_ROOT).is_dir():
+        pytest.skip("Debian visp-images-data not installed (the flow benchmarks' Castle-simu)")
+    out = run("benchmarks/rotation/castle_by_angle.py", "--methods", "dis", "--json", str(tmp_path / "c.json"))
+    r = json.loads((tmp_path / "c.json").read_text())
+    assert [b["frames"] for b in r["bins"]] == [[2, 13], [14, 20], [21, 40]]  # rotation 0.1-10.6, 12.3-24.4, 26.6-50.9 deg
+    assert r["bins"][2]["rotation"][1] > 50 and r["bins"][2]["zoom"][1] > 1.6
+    dis = r["methods"]["dis"]
+    assert abs(dis["delta_avg"] - 0.552) < 0.01  # the Castle benchmark's DIS figure (docs/evaluation.md)
+    assert dis["delta_avg_by_bin"][0] > 0.9 > 0.2 > dis["delta_avg_by_bin"][2]  # DIS holds at small rotation, fails beyond 25 deg
+    assert "dis: delta_avg" in out.stdout
+
+
+def test_castle_by_angle_needs_a_turning_camera():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("cba", ROOT / "benchmarks/rotation/castle_by_angle.py")
+    cba = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cba)
+    import numpy as np
+
+    assert cba.gap_buckets(np.array([0.0, 5.0, 11.0, 13.0, 30.0, 40.0])) == [(1, 2), (3, 3), (4, 5)]
+    with pytest.raises(ValueError, match="does not grow"):
+        cba.gap_buckets(np.array([0.0, 30.0, 10.0, 40.0]))

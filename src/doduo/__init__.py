@@ -38,8 +38,9 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             ``test_rotations=N`` (the target also tried turned by every 360/N degrees, the most confident answer
             kept: :mod:`doduo.rotations`; up to N times the cost), ``rotation_gate=C`` (the turns tried only for
             an image whose plain mean confidence is below C) and ``rotation_margin=M`` (a turned answer kept only
-            when more confident by more than M); the default ``doduo`` (refined) uses 8, 0.1 and 0.1, chosen by
-            the selection rule (docs/training.md); ``test_rotations=1`` turns them off.
+            when more confident by more than M); the default ``doduo`` (refined) uses
+            ``doduo.pretrained.DEFAULT_ROTATIONS``, chosen by the selection rule (docs/training.md);
+            ``test_rotations=1`` turns them off.
             ``max_side`` and ``resolution`` set the *network's* working size; a refined model's flow is
             refined and returned at the input size (``model.working_size(h, w)``: the network's,
             ``model.refine_size(h, w)``: the refinement's). When the name's refinement runs, the name's
