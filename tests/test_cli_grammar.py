@@ -75,6 +75,28 @@ def test_new_commands_dispatch(argv, handler):
     assert args.func.__name__ == handler
 
 
+@pytest.mark.parametrize("argv, overrides", [
+    (["train", "run", "c.yaml", "--resume", "threads=2"], ["threads=2"]),  # argparse alone refuses this order
+    (["train", "run", "c.yaml", "seed=1", "--resume", "threads=2"], ["seed=1", "threads=2"]),
+    (["train", "cache", "c.yaml", "--batch", "2", "seed=1"], ["seed=1"]),
+])
+def test_overrides_may_follow_options(argv, overrides, monkeypatch):
+    import doduo.cli.train_cmd as train_cmd
+
+    seen = {}
+    monkeypatch.setattr(train_cmd, "_train", lambda args: seen.setdefault("o", args.overrides) and 0)
+    monkeypatch.setattr(train_cmd, "_cache", lambda args: seen.setdefault("o", args.overrides) and 0)
+    assert main(argv) == 0 and seen["o"] == overrides
+
+
+def test_stray_arguments_are_still_refused(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "run", "c.yaml", "--resume", "--frobnicate"])
+    assert exc.value.code == 2 and "unrecognized arguments: --frobnicate" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["eval", "flow", "--json", "r.json", "seed=1"])  # a command without overrides
+
+
 def test_every_model_command_takes_the_same_model_options():
     leaves = _leaf_parsers(build_parser())
     loading = {path for path, p in leaves.items() if _options(p) & MODEL_OPTIONS}

@@ -82,7 +82,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ...`` and exits with 1; warnings (e.g. the pixel-budget notice) print as one ``notice`` line.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra and isinstance(getattr(args, "overrides", None), list) and all("=" in a and not a.startswith("-") for a in extra):
+        args.overrides += extra  # key=value after an option (`train run CFG --resume threads=2`): argparse leaves them over
+    elif extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
