@@ -42,6 +42,7 @@ RUN = {
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
+    "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
 }
 # scripts not run here, and why
 EXEMPT = {
@@ -358,3 +359,14 @@ def test_castle_by_angle_needs_a_turning_camera():
     assert cba.gap_buckets(np.array([0.0, 5.0, 11.0, 13.0, 30.0, 40.0])) == [(1, 2), (3, 3), (4, 5)]
     with pytest.raises(ValueError, match="does not grow"):
         cba.gap_buckets(np.array([0.0, 30.0, 10.0, 40.0]))
+
+
+@pytest.mark.slow  # the checks of tests/test_default_model.py again, through the script (about a minute)
+def test_card_checks_measure_the_shipped_figures(tmp_path):
+    from test_default_model import IDENTITY_MEAN, SHIFT_WITHIN_1
+
+    run("benchmarks/training/card_checks.py", "--json", str(tmp_path / "c.json"))
+    (r,) = json.loads((tmp_path / "c.json").read_text()).values()
+    assert abs(r["network_alone"]["identity_mean_px"] - IDENTITY_MEAN) < 0.02
+    assert abs(r["network_alone"]["shift_within_1_worst"] - SHIFT_WITHIN_1) < 0.01
+    assert r["as_shipped"]["identity_within_1"] >= 0.95 and r["as_shipped"]["static_drift_max_px"] < 2.0

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../../.."
 D=benchmarks/training/default_distill_long
 PATH=.venv/bin:$PATH
-doduo train run configs/default_distill_long.yaml > /tmp/default_distill_long.log 2>&1
+doduo train run configs/default_distill_long.yaml > /tmp/default_distill_long.log 2>&1  # this session: stopped (SIGTERM) at step 311 and resumed with `--resume threads=2`
 S=runs/default_distill_long/snapshots
 python benchmarks/training/default_rotation/score.py --rule network $S/step_000500.safetensors $S/step_001000.safetensors \
     $S/step_001500.safetensors runs/default_distill_long/model.safetensors --json $D/scores.json | tee $D/scores.log
