@@ -57,6 +57,9 @@ EXEMPT = {
                                                  "matmul peaks, 32 frames at 256x256, the candidate sensitivity) have no "
                                                  "tiny size",
     "benchmarks/training/bench_amp.py": "no main: a one-off measurement that trains the default config on its videos",
+    "benchmarks/training/default_distill_long/peg_flow.py": "a one-off diagnosis of one candidate: needs its weights "
+                                                            "file, runs/default_distill_long/model.safetensors (not "
+                                                            "committed; its commands.sh makes it)",
     "benchmarks/performance/dense_reference.py": "no main: a module of bench_speed.py (run by its test, 'authors')",
     "benchmarks/performance/alternated.py": "no main: the timing helper of int8_check.py (run by its test), "
                                             "onnxruntime_check.py and compile_check.py",

@@ -13,3 +13,19 @@ python benchmarks/training/default_rotation/score.py --rule network $S/step_0005
 cp runs/default_distill_long/metrics.csv $D/metrics.csv
 cp runs/default_distill_long/config.yaml $D/config.resolved.yaml
 cp runs/default_distill_long/inputs.json $D/inputs.json
+# the model card's sanity checks, the shipped network beside the selected one (before the release)
+python benchmarks/training/card_checks.py src/doduo/weights/doduo_dinov2s14.safetensors runs/default_distill_long/model.safetensors \
+    --json $D/card_checks.json | tee $D/card_checks.log
+# ship the selected weights (the final ones; 9550 steps were in the init, run E's step 1000) and refit the calibration
+doduo train release runs/default_distill_long -o /tmp/new.safetensors --steps-before 9550
+cp /tmp/new.safetensors src/doduo/weights/doduo_dinov2s14.safetensors && cp /tmp/new.json src/doduo/weights/doduo_dinov2s14.json
+python benchmarks/confidence/calibrate.py --models doduo+dis --threads 2
+python benchmarks/confidence/calibrate.py --models doduo --threads 1 &  # beside the benchmarks below, on the other core
+# the shipped model's benchmarks, the applications' doduo rows, the README pictures; then the held-out checks
+export OMP_NUM_THREADS=1
+sh benchmarks/training/measure_shipped.sh $D
+python benchmarks/heldout/aloe.py --methods doduo > $D/aloe.log 2>&1
+python benchmarks/rotation/castle_by_angle.py --json benchmarks/rotation/castle_by_angle.json > benchmarks/rotation/castle_by_angle.log
+wait
+# the network alone, after its calibration (doduo.load(refine=None))
+doduo eval flow --methods doduo --refine none --json $D/bench_network_alone.json --markdown $D/bench_network_alone.md --quiet
