@@ -16,16 +16,22 @@ cp runs/default_distill_long/inputs.json $D/inputs.json
 # the model card's sanity checks, the shipped network beside the selected one (before the release)
 python benchmarks/training/card_checks.py src/doduo/weights/doduo_dinov2s14.safetensors runs/default_distill_long/model.safetensors \
     --json $D/card_checks.json | tee $D/card_checks.log
-# ship the selected weights (the final ones; 9550 steps were in the init, run E's step 1000) and refit the calibration
+# the candidate released into the working tree (9550 steps were in its init, run E's step 1000), its calibration refitted
 doduo train release runs/default_distill_long -o /tmp/new.safetensors --steps-before 9550
 cp /tmp/new.safetensors src/doduo/weights/doduo_dinov2s14.safetensors && cp /tmp/new.json src/doduo/weights/doduo_dinov2s14.json
 python benchmarks/confidence/calibrate.py --models doduo+dis --threads 2
 python benchmarks/confidence/calibrate.py --models doduo --threads 1 &  # beside the benchmarks below, on the other core
-# the shipped model's benchmarks, the applications' doduo rows, the README pictures; then the held-out checks
+# its benchmarks (as after a release: flow, manipulation, articulation, pictures), the held-out checks
 export OMP_NUM_THREADS=1
-sh benchmarks/training/measure_shipped.sh $D
-python benchmarks/heldout/aloe.py --methods doduo > $D/aloe.log 2>&1
-python benchmarks/rotation/castle_by_angle.py --json benchmarks/rotation/castle_by_angle.json > benchmarks/rotation/castle_by_angle.log
+sh benchmarks/training/measure_shipped.sh $D   # bench_shipped.* renamed candidate_flow.*; the others copied to candidate_*
+python benchmarks/heldout/aloe.py --methods doduo > $D/candidate_aloe.log 2>&1
+python benchmarks/rotation/castle_by_angle.py --json $D/candidate_castle_by_angle.json > $D/candidate_castle_by_angle.log
 wait
-# the network alone, after its calibration (doduo.load(refine=None))
-doduo eval flow --methods doduo --refine none --json $D/bench_network_alone.json --markdown $D/bench_network_alone.md --quiet
+# the peg regression checked on 30 further episodes, the shipped default from a worktree of the commit before the release
+doduo eval manipulation --task peg --episodes 30 --seed 10 --methods doduo --json $D/candidate_peg_seeds10-39.json
+git worktree add /tmp/shipped HEAD
+(cd /tmp && PYTHONPATH=/tmp/shipped/src python -m doduo eval manipulation --task peg --episodes 30 --seed 10 --methods doduo \
+    --json "$OLDPWD/$D/shipped_peg_seeds10-39.json")
+# not shipped: the shipped weights, calibration, reports and pictures restored
+git checkout -- src/doduo/weights benchmarks/confidence/calibrate.json benchmarks/manipulation benchmarks/articulation docs/images
+python $D/peg_flow.py runs/default_distill_long/model.safetensors > $D/peg_flow.log
