@@ -43,6 +43,7 @@ RUN = {
     "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
+    "benchmarks/training/small_objects.py": "test_small_objects_runs",
 }
 # scripts not run here, and why
 EXEMPT = {
@@ -373,3 +374,10 @@ def test_card_checks_measure_the_shipped_figures(tmp_path):
     assert abs(r["network_alone"]["identity_mean_px"] - IDENTITY_MEAN) < 0.02
     assert abs(r["network_alone"]["shift_within_1_worst"] - SHIFT_WITHIN_1) < 0.01
     assert r["as_shipped"]["identity_within_1"] >= 0.95 and r["as_shipped"]["static_drift_max_px"] < 2.0
+
+
+def test_small_objects_runs(tmp_path):
+    run("benchmarks/training/small_objects.py", "--pairs", "2", "--json", str(tmp_path / "s.json"))
+    (r,) = json.loads((tmp_path / "s.json").read_text())["models"].values()
+    assert r["as_shipped"]["pixels"] == r["network_alone"]["pixels"] >= 400
+    assert all(0 < v["object_epe"] < 200 and 0 <= v["object_within_8"] <= 1 for v in r.values())

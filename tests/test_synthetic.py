@@ -270,3 +270,37 @@ def test_item_tensors_of_a_pair():
     item = pair_to_item(render_pair(rng, texture(0), [], (64, 96), STILL), 3)
     assert item["src"].dtype == torch.float32 and 0 <= float(item["src"].min()) and float(item["src"].max()) <= 1
     assert item["valid"].dtype == torch.bool and item["index"] == 3
+
+
+def test_small_objects_move_far_with_exact_flow_and_their_own_surface():
+    """``layer_size`` draws small layers; ``surface`` names each source pixel's layer (0 = background)."""
+    from doduo.train.validate import SMALL_OBJECT_RANGES
+
+    assert MotionRanges().layer_size == (0.25, 0.6)  # every earlier config's layers
+    far = 0
+    for seed in range(6):
+        pair = render_pair(np.random.default_rng(seed), texture(seed), [texture(100 + seed)], (128, 128),
+                           replace(SMALL_OBJECT_RANGES, photometric=False))
+        obj = pair.surface > 0
+        assert pair.surface.dtype == np.int32 and set(np.unique(pair.surface)) <= {0, 1}
+        assert obj.mean() < (0.18 ** 2) * 1.01  # at most the layer's square
+        err, off = warped_error(pair)[pair.valid], warped_error(pair, offset=1.5)[pair.valid]
+        assert np.median(err) < 1.5 and err.mean() < 0.3 * off.mean()  # exact where valid, object pixels included
+        if (obj & pair.valid).any():
+            motion = np.linalg.norm(pair.flow, axis=-1)
+            far += motion[obj & pair.valid].mean() > 4 * motion[~obj & pair.valid].mean()
+    assert far >= 3  # the object moves, the background hardly
+
+
+def test_small_object_scores_are_errors_on_the_object_only():
+    import doduo
+    from doduo.train.validate import small_object_pairs, small_object_scores
+
+    photos = Path("/usr/share/backgrounds")
+    if not photos.is_dir():
+        pytest.skip("the selection photos (Debian backgrounds packages) are not installed")
+    pairs = small_object_pairs(n=3)
+    assert all(((p.surface > 0) & p.valid).sum() >= 200 for p in pairs)
+    zero = small_object_scores(doduo.load("zero"), pairs)  # zero flow's error is the object's displacement
+    disp = np.concatenate([np.linalg.norm(p.flow[(p.surface > 0) & p.valid], axis=-1) for p in pairs])
+    assert zero["pixels"] == disp.size and abs(zero["object_epe"] - disp.mean()) < 1e-3 and disp.mean() > 20

@@ -18,7 +18,7 @@ Coordinates follow :mod:`doduo.conventions`: (x, y), pixel centres at integers, 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Optional, Sequence
 
 import cv2
 import numpy as np
@@ -37,6 +37,7 @@ class MotionRanges:
     layer_shift: float = 0.25
     layer_rotation: float = 25.0
     photometric: bool = True  # lighting / colour / blur / noise changes
+    layer_size: tuple[float, float] = (0.25, 0.6)  # a layer's side, share of the crop's longer side
 
 
 @dataclass
@@ -50,6 +51,7 @@ class SyntheticPair:
     valid: np.ndarray
     in_view: np.ndarray
     occluded: np.ndarray
+    surface: Optional[np.ndarray] = None  # int32 [H, W]: the source pixel's surface, 0 = background, k = layer k
 
 
 def _pixel_grid(h: int, w: int) -> np.ndarray:
@@ -161,7 +163,7 @@ def render_pair(rng: np.random.Generator, background: np.ndarray, layers: Sequen
     tgt_id = np.zeros(h * w, np.int32)
     flow_to = tgt_of_src.copy()
     for k, tex in enumerate(layers[:ranges.max_layers]):
-        ls = int(rng.uniform(0.25, 0.6) * side)  # layer side in frame pixels
+        ls = int(rng.uniform(*ranges.layer_size) * side)  # layer side in frame pixels
         if tex.shape[0] < ls or tex.shape[1] < ls:
             tex = cv2.resize(tex, (max(ls, tex.shape[1]), max(ls, tex.shape[0])))
         ty, tx = int(rng.integers(tex.shape[0] - ls + 1)), int(rng.integers(tex.shape[1] - ls + 1))
@@ -194,7 +196,8 @@ def render_pair(rng: np.random.Generator, background: np.ndarray, layers: Sequen
     if ranges.photometric:
         src_img = relight(rng, src_img) if rng.random() < 0.5 else src_img
         tgt_img = relight(rng, tgt_img)
-    return SyntheticPair(src_img, tgt_img, flow, valid.reshape(h, w), in_view.reshape(h, w), occluded.reshape(h, w))
+    return SyntheticPair(src_img, tgt_img, flow, valid.reshape(h, w), in_view.reshape(h, w), occluded.reshape(h, w),
+                         src_id.reshape(h, w))
 
 
 def fit_background(img: np.ndarray, size: tuple[int, int], rng: np.random.Generator,

@@ -25,6 +25,13 @@ SHIFT_RANGES = MotionRanges(max_rotation=0.0, scale=(1.0, 1.0), perspective=0.0,
                             photometric=False, max_shift=0.1)  # pure translations up to 10 % of the side
 
 
+# small objects moving far on a nearly still background (what the peg insertion needs; docs/training.md, "A long
+# distillation run"): one layer of 10-18 % of the side, moved by up to 35 % of the side, turned by up to 20 degrees
+SMALL_OBJECT_RANGES = MotionRanges(max_shift=0.02, max_rotation=2.0, scale=(0.95, 1.05), perspective=0.01, nonrigid=0.0,
+                                   max_layers=1, layer_shift=0.35, layer_rotation=20.0, layer_size=(0.1, 0.18))
+SMALL_OBJECT_SIZE = (256, 256)
+
+
 def pair_epe(model, src: np.ndarray, dst: np.ndarray, flow: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """End-point errors (px) of ``model.flow(src, dst)`` against ``flow`` [H, W, 2] at ``valid`` pixels."""
     pred = model.flow(src, dst)[0].float().cpu().numpy().transpose(1, 2, 0)  # [H, W, 2]
@@ -46,6 +53,36 @@ def selection_pairs(photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = S
     syn = SyntheticConfig(photo_dirs=list(photo_dirs), holdout_every=holdout_every)
     return {"synthetic": validation_pairs(photos, syn, size, n=n),
             "shift": validation_pairs(photos, syn, size, n=n // 2, ranges=SHIFT_RANGES)}
+
+
+def small_object_pairs(photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS, n: int = 24,
+                       holdout_every: int = SELECTION_HOLDOUT_EVERY, size: tuple[int, int] = SMALL_OBJECT_SIZE) -> list:
+    """``n`` pairs of :data:`SMALL_OBJECT_RANGES` from the held-out photos, each with its object in view in both
+    frames (at least 200 of its source pixels valid); the pairs without a drawn layer are skipped."""
+    from .config import SyntheticConfig
+    from .media import PhotoCollection
+    from .synthetic_data import validation_pairs
+
+    photos = PhotoCollection(list(photo_dirs))
+    syn = SyntheticConfig(photo_dirs=list(photo_dirs), holdout_every=holdout_every)
+    out: list = []
+    drawn = 0
+    while len(out) < n:
+        batch = validation_pairs(photos, syn, size, n=drawn + 4 * n, ranges=SMALL_OBJECT_RANGES)[drawn:]
+        drawn += len(batch)
+        out += [p for p in batch if ((p.surface > 0) & p.valid).sum() >= 200][:n - len(out)]
+        if drawn > 40 * n:
+            raise ValueError(f"only {len(out)} of {n} small-object pairs keep their object in view")
+    return out
+
+
+@torch.no_grad()
+def small_object_scores(model, pairs: Optional[list] = None) -> dict[str, float]:
+    """End-point errors on the object's pixels only (valid, ``surface > 0``) of :func:`small_object_pairs`:
+    ``object_epe`` (px, mean over pixels) and ``object_within_8`` (share within 8 px)."""
+    pairs = pairs if pairs is not None else small_object_pairs()
+    errs = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid & (p.surface > 0)) for p in pairs])
+    return {"object_epe": float(errs.mean()), "object_within_8": float((errs < 8).mean()), "pixels": int(errs.size)}
 
 
 def user_size_pairs(sizes: Optional[dict] = None, photo_dirs: Sequence[str] = SELECTION_PHOTO_DIRS) -> dict[tuple[int, int], dict[str, list]]:
