@@ -239,10 +239,11 @@ def test_gate_rule_with_the_moderate_set_keeps_the_incumbent_unless_clearly_bett
 
 def test_wide_motion_score_runs(tmp_path):
     out = run("benchmarks/training/default_rotation/score.py", str(BUNDLED), "--pairs", "1", "--selection-pairs", "2",
-              "--size", "64", "96", "--json", str(tmp_path / "w.json"))
+              "--size", "64", "96", "--small-object-pairs", "1", "--json", str(tmp_path / "w.json"))
     r = json.loads((tmp_path / "w.json").read_text())
     shipped, again = r["candidates"]["shipped"], r["candidates"][str(BUNDLED)]
     assert shipped["as_shipped"] == again["as_shipped"]  # the bundled file loaded as shipped is the default
+    assert shipped["as_shipped"]["small_object_epe"] > 0 and "small-object EPE" in out.stdout
     assert r["selected"] == "shipped" and "selected: shipped" in out.stdout  # no gain: nothing replaces it
 
 
@@ -279,6 +280,14 @@ def test_network_rule_wants_the_network_alone_better_and_the_default_kept():
     assert score.choose_network(results) == "a"  # b gains only 0.6 %; c's score and d's rotated EPE grow > 1 %
     del results["a"]
     assert score.choose_network(results) == "shipped"
+    # since "A small-object set": the default's small-object EPE may grow by at most 1 % (unscored results pass)
+    results = {"shipped": r(10.0, 80.0, 18.0), "a": r(10.05, 80.5, 17.5), "b": r(10.0, 79.0, 17.7)}
+    results["shipped"]["as_shipped"]["small_object_epe"] = 50.0
+    results["a"]["as_shipped"]["small_object_epe"] = 56.0
+    results["b"]["as_shipped"]["small_object_epe"] = 50.4
+    assert score.choose_network(results) == "b" and score.choose(results) == "shipped"  # b's rotated gain is < 5 %
+    results["b"]["as_shipped"]["rotated_epe"] = 70.0
+    assert score.choose(results) == "b"
 
 
 def test_select_refinement_runs(tmp_path):

@@ -23,7 +23,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "rotation"))
 import doduo  # noqa: E402
 from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights  # noqa: E402
-from doduo.train.validate import SELECTION_SIZE, pair_epe, selection_pairs, selection_scores  # noqa: E402
+from doduo.train.validate import (SELECTION_SIZE, pair_epe, selection_pairs, selection_scores,  # noqa: E402
+                                  small_object_pairs, small_object_scores)
 from select_test_rotations import MIN_GAIN, SCORE_SLACK, rotated_pairs  # noqa: E402
 
 
@@ -34,10 +35,21 @@ def as_shipped(path: str, calibration) -> "doduo.CorrespondenceModel":
     return model
 
 
-def scores(model, sel: dict, rot: list) -> dict:
+def scores(model, sel: dict, rot: list, small: "list | None" = None) -> dict:
     out = selection_scores(model, sel)
     errs = np.concatenate([pair_epe(model, p.src, p.dst, p.flow, p.valid) for p in rot])
-    return {"score": out["score"], "rotated_epe": float(errs.mean()), "rotated_within_8": float((errs < 8).mean())}
+    res = {"score": out["score"], "rotated_epe": float(errs.mean()), "rotated_within_8": float((errs < 8).mean())}
+    if small is not None:
+        res["small_object_epe"] = small_object_scores(model, small)["object_epe"]
+    return res
+
+
+def small_objects_kept(candidate: dict, ref: dict, slack: float = SCORE_SLACK) -> bool:
+    """The condition every rule has had since "A small-object set" (docs/training.md): as shipped, the small-object
+    EPE may grow by at most ``slack`` (results scored without that set pass)."""
+    if "small_object_epe" not in ref or "small_object_epe" not in candidate:
+        return True
+    return candidate["small_object_epe"] <= ref["small_object_epe"] * (1 + slack)
 
 
 def choose(results: dict, network_slack: "float | None" = None) -> str:
@@ -48,7 +60,8 @@ def choose(results: dict, network_slack: "float | None" = None) -> str:
     ref, net = results["shipped"]["as_shipped"], results["shipped"]["network_alone"]
     ok = [k for k, r in results.items() if k != "shipped" and r["as_shipped"]["score"] <= ref["score"] * (1 + SCORE_SLACK)
           and r["as_shipped"]["rotated_epe"] < ref["rotated_epe"] * (1 - MIN_GAIN)
-          and (network_slack is None or r["network_alone"]["score"] <= net["score"] * (1 + network_slack))]
+          and (network_slack is None or r["network_alone"]["score"] <= net["score"] * (1 + network_slack))
+          and small_objects_kept(r["as_shipped"], ref)]
     return min(ok, key=lambda k: results[k]["as_shipped"]["rotated_epe"]) if ok else "shipped"
 
 
@@ -60,7 +73,8 @@ def choose_network(results: dict, slack: float = SCORE_SLACK, min_gain: float = 
     ok = [k for k, r in results.items() if k != "shipped"
           and r["as_shipped"]["score"] <= ref["score"] * (1 + slack)
           and r["as_shipped"]["rotated_epe"] <= ref["rotated_epe"] * (1 + slack)
-          and r["network_alone"]["score"] < net["score"] * (1 - min_gain)]
+          and r["network_alone"]["score"] < net["score"] * (1 - min_gain)
+          and small_objects_kept(r["as_shipped"], ref)]
     return min(ok, key=lambda k: results[k]["network_alone"]["score"]) if ok else "shipped"
 
 
@@ -73,6 +87,10 @@ def main() -> None:
     ap.add_argument("--size", type=int, nargs=2, default=SELECTION_SIZE, metavar=("H", "W"))
     ap.add_argument("--network-slack", type=float, default=None,
                     help="also bound the network alone's selection score growth by this share (e.g. 0.01)")
+    ap.add_argument("--small-object-pairs", type=int, default=24,
+                    help="pairs of the small-object set, scored as shipped (default 24)")
+    ap.add_argument("--no-small-objects", action="store_true",
+                    help="leave the small-object set out (the rules as they were before it)")
     ap.add_argument("--rule", choices=("rotation", "network"), default="rotation",
                     help="rotation: the wide-motion rules (choose); network: the long distillation run's rule "
                          "(choose_network)")
@@ -80,14 +98,17 @@ def main() -> None:
     size = tuple(args.size)
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     rot = rotated_pairs(args.pairs, size)
+    small = None if args.no_small_objects else small_object_pairs(n=args.small_object_pairs)
     calibration = doduo.load().calibration
     results = {}
     for name, path in [("shipped", str(bundled_weights())), *((w, w) for w in args.weights)]:  # named by their paths
         start = time.perf_counter()
-        results[name] = {"path": path, "as_shipped": scores(as_shipped(path, calibration), sel, rot),
+        results[name] = {"path": path, "as_shipped": scores(as_shipped(path, calibration), sel, rot, small),
                          "network_alone": scores(doduo.load(path), sel, rot)}
         r = results[name]
-        print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px; "
+        small_txt = f", small-object EPE {r['as_shipped']['small_object_epe']:.2f} px" if small is not None else ""
+        print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px"
+              f"{small_txt}; "
               f"network alone score {r['network_alone']['score']:.3f} px, rotated EPE {r['network_alone']['rotated_epe']:.2f} px "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
     picked = choose(results, args.network_slack) if args.rule == "rotation" else choose_network(results)
