@@ -247,17 +247,24 @@ def test_wide_motion_score_runs(tmp_path):
     assert r["selected"] == "shipped" and "selected: shipped" in out.stdout  # no gain: nothing replaces it
 
 
-def test_wide_motion_rule_can_bound_the_network_alone():
-    """``score.py --network-slack``: a candidate whose network alone got worse by more than the slack is out."""
+def _score_script():
+    """benchmarks/training/default_rotation/score.py as a module (its rules)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("score", ROOT / "benchmarks/training/default_rotation/score.py")
     score = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(score)
+    return score
 
-    def r(shipped_score, rotated, alone):
-        return {"as_shipped": {"score": shipped_score, "rotated_epe": rotated}, "network_alone": {"score": alone}}
 
+def _candidate(shipped_score: float, rotated: float, alone: float) -> dict:
+    """One candidate's scores as score.py records them."""
+    return {"as_shipped": {"score": shipped_score, "rotated_epe": rotated}, "network_alone": {"score": alone}}
+
+
+def test_wide_motion_rule_can_bound_the_network_alone():
+    """``score.py --network-slack``: a candidate whose network alone got worse by more than the slack is out."""
+    score, r = _score_script(), _candidate
     results = {"shipped": r(10.0, 80.0, 18.0), "a": r(9.9, 70.0, 19.0), "b": r(9.95, 75.0, 18.1), "c": r(10.5, 60.0, 17.0)}
     assert score.choose(results) == "a"  # the first round's rule: the lowest rotated EPE within the score bound
     assert score.choose(results, 0.01) == "b"  # a's network alone is 5.6 % worse
@@ -266,15 +273,7 @@ def test_wide_motion_rule_can_bound_the_network_alone():
 
 def test_network_rule_wants_the_network_alone_better_and_the_default_kept():
     """``score.py --rule network``: the network alone > 1 % better, the shipped default's two scores within 1 %."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("score", ROOT / "benchmarks/training/default_rotation/score.py")
-    score = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(score)
-
-    def r(shipped_score, rotated, alone):
-        return {"as_shipped": {"score": shipped_score, "rotated_epe": rotated}, "network_alone": {"score": alone}}
-
+    score, r = _score_script(), _candidate
     results = {"shipped": r(10.0, 80.0, 18.0), "a": r(10.05, 80.5, 17.5), "b": r(10.0, 79.0, 17.9),
                "c": r(10.2, 70.0, 16.0), "d": r(9.0, 81.0, 16.0)}
     assert score.choose_network(results) == "a"  # b gains only 0.6 %; c's score and d's rotated EPE grow > 1 %

@@ -180,5 +180,5 @@ def test_ddp_two_processes_identical_weights(workdir):
     assert all(torch.equal(exported[k], w0[k]) for k in exported)
     assert any(not torch.equal(init[k], w0[k]) for k in init)  # the ranks trained, identically
     files = {p.name for p in (workdir / "ddp").iterdir()} - {"tb"}
-    assert files == {"config.yaml", "last.pt", "metrics.csv", "model.json", "model.safetensors"}
+    assert files == {"config.yaml", "inputs.json", "last.pt", "metrics.csv", "model.json", "model.safetensors"}
     assert _steps(workdir / "ddp") == [1, 2, 3, 4]  # one log row per step: only rank 0 logs
