@@ -44,6 +44,7 @@ RUN = {
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
+    "benchmarks/training/default_distill_long/teacher_labels.py": "test_teacher_labels_runs",
 }
 # scripts not run here, and why
 EXEMPT = {
@@ -389,3 +390,10 @@ def test_small_objects_runs(tmp_path):
     (r,) = json.loads((tmp_path / "s.json").read_text())["models"].values()
     assert r["as_shipped"]["pixels"] == r["network_alone"]["pixels"] >= 400
     assert all(0 < v["object_epe"] < 200 and 0 <= v["object_within_8"] <= 1 for v in r.values())
+
+
+def test_teacher_labels_runs(tmp_path):
+    run("benchmarks/training/default_distill_long/teacher_labels.py", "--pairs", "2", "--json", str(tmp_path / "t.json"))
+    r = json.loads((tmp_path / "t.json").read_text())
+    assert r["pixels"]["object"] >= 400 and r["pixels"]["background"] > 10 * r["pixels"]["object"]
+    assert all(0.0 <= r[k] <= 1.0 for k in ("object_labelled", "background_labelled", "object_labels_within_2px"))

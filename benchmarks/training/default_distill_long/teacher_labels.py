@@ -1,0 +1,60 @@
+"""What the distillation teacher labels on small objects moving far: on the small-object set (held-out photos,
+``doduo.train.validate.small_object_pairs``), the share of the object's and of the background's pixels that
+``doduo.train.distill.Teacher`` labels (forward-backward consistent within 2 px, in view), and how many of the
+object's labels lie within 2 px of the exact flow. Usage:
+
+    python benchmarks/training/default_distill_long/teacher_labels.py [--weights W] [--pairs 24] [--json OUT.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from doduo.pretrained import bundled_weights
+from doduo.train.distill import Teacher
+from doduo.train.validate import small_object_pairs
+
+
+def _image(a: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(a).permute(2, 0, 1)[None].float() / 255.0  # [1, 3, H, W] in [0, 1]
+
+
+def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
+    """Labelled shares of the object's and the background's valid pixels, and the object labels' accuracy."""
+    n = {"object": 0, "background": 0, "object_labelled": 0, "background_labelled": 0, "object_right": 0}
+    for p in pairs:
+        out = teacher.targets(_image(p.src), _image(p.dst))
+        labelled = out["valid"][0].cpu().numpy()  # [H, W]
+        err = np.linalg.norm(out["flow"][0].permute(1, 2, 0).cpu().numpy() - p.flow, axis=-1)  # [H, W]
+        obj, bg = (p.surface > 0) & p.valid, (p.surface == 0) & p.valid
+        n["object"] += int(obj.sum())
+        n["background"] += int(bg.sum())
+        n["object_labelled"] += int((labelled & obj).sum())
+        n["background_labelled"] += int((labelled & bg).sum())
+        n["object_right"] += int((labelled & obj & (err < 2.0)).sum())
+    return {"object_labelled": n["object_labelled"] / n["object"], "background_labelled": n["background_labelled"] / n["background"],
+            "object_labels_within_2px": n["object_right"] / max(1, n["object_labelled"]),
+            "pixels": {"object": n["object"], "background": n["background"]}}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--weights", default=None, help="the teacher's network (default: the shipped one, as the run used)")
+    ap.add_argument("--pairs", type=int, default=24)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    teacher = Teacher(args.weights or str(bundled_weights()), "cpu", 2.0)
+    r = label_shares(teacher, small_object_pairs(n=args.pairs))
+    print(f"object pixels labelled {100 * r['object_labelled']:.1f} %, of those within 2 px of the truth "
+          f"{100 * r['object_labels_within_2px']:.1f} %; background pixels labelled {100 * r['background_labelled']:.1f} % "
+          f"({r['pixels']['object']} object and {r['pixels']['background']} background pixels)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=1))
+
+
+if __name__ == "__main__":
+    main()
