@@ -393,7 +393,9 @@ def test_small_objects_runs(tmp_path):
 
 
 def test_teacher_labels_runs(tmp_path):
-    run("benchmarks/training/default_distill_long/teacher_labels.py", "--pairs", "2", "--json", str(tmp_path / "t.json"))
+    run("benchmarks/training/default_distill_long/teacher_labels.py", "--pairs", "2", "--by-confidence", "0.9",
+        "--json", str(tmp_path / "t.json"))
     r = json.loads((tmp_path / "t.json").read_text())
+    assert 0.0 <= r["by_confidence"]["0.9"]["object_labelled"] <= 1.0
     assert r["pixels"]["object"] >= 400 and r["pixels"]["background"] > 10 * r["pixels"]["object"]
     assert all(0.0 <= r[k] <= 1.0 for k in ("object_labelled", "background_labelled", "object_labels_within_2px"))

@@ -1,6 +1,6 @@
 """What the distillation teacher labels on small objects moving far: on the small-object set (held-out photos,
 ``doduo.train.validate.small_object_pairs``), the share of the object's and of the background's pixels that
-``doduo.train.distill.Teacher`` labels (forward-backward consistent within 2 px, in view), and how many of the
+``doduo.train.distill.Teacher`` labels (forward-backward consistent within ``--round-trip`` px, in view), and how many of the
 object's labels lie within 2 px of the exact flow. Usage:
 
     python benchmarks/training/default_distill_long/teacher_labels.py [--weights W] [--pairs 24] [--json OUT.json]
@@ -25,7 +25,7 @@ def _image(a: np.ndarray) -> torch.Tensor:
 
 def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
     """Labelled shares of the object's and the background's valid pixels, and the object labels' accuracy."""
-    n = {"object": 0, "background": 0, "object_labelled": 0, "background_labelled": 0, "object_right": 0}
+    n = {"object": 0, "background": 0, "object_labelled": 0, "background_labelled": 0, "object_right": 0, "object_as_background": 0}
     for p in pairs:
         out = teacher.targets(_image(p.src), _image(p.dst))
         labelled = out["valid"][0].cpu().numpy()  # [H, W]
@@ -36,22 +36,57 @@ def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
         n["object_labelled"] += int((labelled & obj).sum())
         n["background_labelled"] += int((labelled & bg).sum())
         n["object_right"] += int((labelled & obj & (err < 2.0)).sum())
+        background = np.median(p.flow[bg], axis=0)  # [2]: the background's motion
+        follows = np.linalg.norm(out["flow"][0].permute(1, 2, 0).cpu().numpy() - background, axis=-1) < 4.0  # [H, W]
+        n["object_as_background"] += int((labelled & obj & (err >= 2.0) & follows).sum())
     return {"object_labelled": n["object_labelled"] / n["object"], "background_labelled": n["background_labelled"] / n["background"],
             "object_labels_within_2px": n["object_right"] / max(1, n["object_labelled"]),
+            "wrong_object_labels_following_the_background": n["object_as_background"]
+            / max(1, n["object_labelled"] - n["object_right"]),
             "pixels": {"object": n["object"], "background": n["background"]}}
+
+
+def confidence_shares(pairs: list, tau: float, weights: "str | None" = None) -> dict[str, float]:
+    """The same shares when the labels were the teacher's calibrated confidence >= ``tau`` (``predict``, the
+    teacher's settings: refined, the default's working size, no test-time rotations) instead of the round trip."""
+    from doduo import load
+    from doduo.pretrained import DEFAULT_NETWORK_SIZE
+
+    model = load(weights or "doduo", refine="dis", test_rotations=1, **DEFAULT_NETWORK_SIZE)
+    lab_obj = lab_bg = right = n_obj = n_bg = 0
+    for p in pairs:
+        res = model.predict(p.src, p.dst)
+        conf = res.confidence[0].cpu().numpy()  # [H, W]
+        err = np.linalg.norm(res.flow[0].permute(1, 2, 0).cpu().numpy() - p.flow, axis=-1)  # [H, W]
+        obj, bg = (p.surface > 0) & p.valid, (p.surface == 0) & p.valid
+        n_obj, n_bg = n_obj + int(obj.sum()), n_bg + int(bg.sum())
+        lab_obj += int((conf >= tau)[obj].sum())
+        lab_bg += int((conf >= tau)[bg].sum())
+        right += int(((conf >= tau) & (err < 2.0))[obj].sum())
+    return {"object_labelled": lab_obj / n_obj, "background_labelled": lab_bg / n_bg,
+            "object_labels_within_2px": right / max(1, lab_obj)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", default=None, help="the teacher's network (default: the shipped one, as the run used)")
     ap.add_argument("--pairs", type=int, default=24)
+    ap.add_argument("--round-trip", type=float, default=2.0, help="loss.distill_round_trip (px; the run's: 2)")
     ap.add_argument("--json")
+    ap.add_argument("--by-confidence", type=float, nargs="*", default=[], metavar="TAU",
+                    help="also: labels = the teacher's calibrated confidence >= TAU, for each TAU")
     args = ap.parse_args()
-    teacher = Teacher(args.weights or str(bundled_weights()), "cpu", 2.0)
-    r = label_shares(teacher, small_object_pairs(n=args.pairs))
-    print(f"object pixels labelled {100 * r['object_labelled']:.1f} %, of those within 2 px of the truth "
+    teacher = Teacher(args.weights or str(bundled_weights()), "cpu", args.round_trip)
+    pairs = small_object_pairs(n=args.pairs)
+    r = label_shares(teacher, pairs)
+    print(f"round trip <= {args.round_trip:g} px: object pixels labelled {100 * r['object_labelled']:.1f} %, of those within 2 px of the truth "
           f"{100 * r['object_labels_within_2px']:.1f} %; background pixels labelled {100 * r['background_labelled']:.1f} % "
-          f"({r['pixels']['object']} object and {r['pixels']['background']} background pixels)")
+          f"({r['pixels']['object']} object and {r['pixels']['background']} background pixels); of the wrong object labels "
+          f"{100 * r['wrong_object_labels_following_the_background']:.1f} % follow the background (within 4 px of its median flow)")
+    for tau in args.by_confidence:
+        c = r.setdefault("by_confidence", {})[str(tau)] = confidence_shares(pairs, tau, args.weights)
+        print(f"confidence >= {tau:g}: object pixels labelled {100 * c['object_labelled']:.1f} %, of those within 2 px "
+              f"{100 * c['object_labels_within_2px']:.1f} %; background pixels labelled {100 * c['background_labelled']:.1f} %")
     if args.json:
         Path(args.json).write_text(json.dumps(r, indent=1))
 
