@@ -176,3 +176,17 @@ def test_tracking_path_judges_the_points_as_the_dense_result_would(loaded_model)
         for i in (1, 4):
             np.testing.assert_allclose(there.points[i].numpy(), np.array(points[i]) + (4 + 3 * k, 2 * k - 3), atol=1.0)
             assert there.visible[i] and float(there.confidence[i]) > 0.5
+
+
+def test_a_weights_file_loads_as_the_default_ships():
+    """``load_as_default``: the bundled weights file becomes ``doduo.load()`` itself (refinement, working size,
+    test-time rotations and the calibration the rotation gate reads), where a plain load of the file gets the
+    generic calibration."""
+    from doduo.pretrained import DEFAULT_ROTATIONS, bundled_weights, load_as_default
+
+    default, same = doduo.load(), load_as_default(bundled_weights())
+    assert same.calibration == default.calibration != doduo.load(str(bundled_weights()), refine="dis").confidence_calibration
+    assert all(getattr(same, k) == v for k, v in DEFAULT_ROTATIONS.items()) and same.refiner == DISRefiner()
+    img = np.ascontiguousarray(coffee()[:96, :128])
+    a, b = default.predict(img, np.roll(img, 6, axis=1)), same.predict(img, np.roll(img, 6, axis=1))
+    assert torch.equal(a.flow, b.flow) and torch.equal(a.confidence, b.confidence)

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 import doduo  # noqa: E402
 from doduo.eval.stereo import evaluate_motorcycle  # noqa: E402
-from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights  # noqa: E402
+from doduo.pretrained import bundled_weights, load_as_default  # noqa: E402
 from test_default_model import identity_flow, shift_errors, static_drifts  # noqa: E402
 
 
@@ -37,7 +37,7 @@ def main() -> None:
     out = {}
     for path in args.weights or [str(bundled_weights())]:
         out[path] = {"network_alone": checks(doduo.load(path)),
-                     "as_shipped": checks(doduo.load(path, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS))}
+                     "as_shipped": checks(load_as_default(path))}
         for kind, r in out[path].items():
             print(f"{path} {kind}: " + ", ".join(f"{k} {v:.3f}" for k, v in r.items()), flush=True)
     if args.json:

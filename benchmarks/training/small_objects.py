@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import doduo
-from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights
+from doduo.pretrained import bundled_weights, load_as_default
 from doduo.train.validate import small_object_pairs, small_object_scores
 
 
@@ -27,7 +27,7 @@ def main() -> None:
     out = {}
     for path in [str(bundled_weights()), *args.weights]:
         start = time.perf_counter()
-        out[path] = {"as_shipped": small_object_scores(doduo.load(path, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS), pairs),
+        out[path] = {"as_shipped": small_object_scores(load_as_default(path), pairs),
                      "network_alone": small_object_scores(doduo.load(path), pairs)}
         r = out[path]
         print(f"{path}: as shipped object EPE {r['as_shipped']['object_epe']:.2f} px ({100 * r['as_shipped']['object_within_8']:.1f} % "

@@ -17,7 +17,7 @@ import torch
 
 import doduo
 from doduo.manipulation.peg import PegTask
-from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights
+from doduo.pretrained import DEFAULT_NETWORK_SIZE, bundled_weights, load_as_default
 
 
 def peg_flow(model, task: PegTask, seed: int) -> tuple[float, float]:
@@ -42,7 +42,7 @@ def main() -> None:
     task = PegTask()
     models = {}
     for tag, path in (("shipped", str(bundled_weights())), ("candidate", args.candidate)):
-        models[f"{tag} as shipped"] = doduo.load(path, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS)
+        models[f"{tag} as shipped"] = load_as_default(path)
         models[f"{tag} network alone"] = doduo.load(path, **DEFAULT_NETWORK_SIZE)
     for seed in range(*args.seeds):
         parts = [f"{name}: on the peg {on:.2f}, median error {err:.1f} px"

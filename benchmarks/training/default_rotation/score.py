@@ -22,17 +22,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "rotation"))
 import doduo  # noqa: E402
-from doduo.pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS, bundled_weights  # noqa: E402
+from doduo.pretrained import bundled_weights, load_as_default  # noqa: E402
 from doduo.train.validate import (SELECTION_SIZE, pair_epe, selection_pairs, selection_scores,  # noqa: E402
                                   small_object_pairs, small_object_scores)
 from select_test_rotations import MIN_GAIN, SCORE_SLACK, rotated_pairs  # noqa: E402
-
-
-def as_shipped(path: str, calibration) -> "doduo.CorrespondenceModel":
-    """The weights ``path`` loaded the way ``doduo.load()`` ships its own network."""
-    model = doduo.load(path, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS)
-    model.calibration = calibration
-    return model
 
 
 def scores(model, sel: dict, rot: list, small: "list | None" = None) -> dict:
@@ -99,11 +92,10 @@ def main() -> None:
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     rot = rotated_pairs(args.pairs, size)
     small = None if args.no_small_objects else small_object_pairs(n=args.small_object_pairs)
-    calibration = doduo.load().calibration
     results = {}
     for name, path in [("shipped", str(bundled_weights())), *((w, w) for w in args.weights)]:  # named by their paths
         start = time.perf_counter()
-        results[name] = {"path": path, "as_shipped": scores(as_shipped(path, calibration), sel, rot, small),
+        results[name] = {"path": path, "as_shipped": scores(load_as_default(path), sel, rot, small),
                          "network_alone": scores(doduo.load(path), sel, rot)}
         r = results[name]
         small_txt = f", small-object EPE {r['as_shipped']['small_object_epe']:.2f} px" if small is not None else ""
