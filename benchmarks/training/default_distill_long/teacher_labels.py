@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from doduo.pretrained import bundled_weights
+from doduo.pretrained import bundled_weights, load_as_default
 from doduo.train.distill import Teacher
 from doduo.train.validate import small_object_pairs
 
@@ -23,13 +23,13 @@ def _image(a: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(a).permute(2, 0, 1)[None].float() / 255.0  # [1, 3, H, W] in [0, 1]
 
 
-def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
-    """Labelled shares of the object's and the background's valid pixels, and the object labels' accuracy."""
+def shares(pairs: list, labels: list) -> dict:
+    """Labelled shares of the object's and the background's valid pixels, and the object labels' accuracy.
+
+    ``labels``: per pair, the labelled pixels [H, W] (bool) and the labels' flow [H, W, 2] (x, y)."""
     n = {"object": 0, "background": 0, "object_labelled": 0, "background_labelled": 0, "object_right": 0, "object_as_background": 0}
-    for p in pairs:
-        out = teacher.targets(_image(p.src), _image(p.dst))
-        labelled = out["valid"][0].cpu().numpy()  # [H, W]
-        err = np.linalg.norm(out["flow"][0].permute(1, 2, 0).cpu().numpy() - p.flow, axis=-1)  # [H, W]
+    for p, (labelled, flow) in zip(pairs, labels):
+        err = np.linalg.norm(flow - p.flow, axis=-1)  # [H, W]
         obj, bg = (p.surface > 0) & p.valid, (p.surface == 0) & p.valid
         n["object"] += int(obj.sum())
         n["background"] += int(bg.sum())
@@ -37,7 +37,7 @@ def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
         n["background_labelled"] += int((labelled & bg).sum())
         n["object_right"] += int((labelled & obj & (err < 2.0)).sum())
         background = np.median(p.flow[bg], axis=0)  # [2]: the background's motion
-        follows = np.linalg.norm(out["flow"][0].permute(1, 2, 0).cpu().numpy() - background, axis=-1) < 4.0  # [H, W]
+        follows = np.linalg.norm(flow - background, axis=-1) < 4.0  # [H, W]
         n["object_as_background"] += int((labelled & obj & (err >= 2.0) & follows).sum())
     return {"object_labelled": n["object_labelled"] / n["object"], "background_labelled": n["background_labelled"] / n["background"],
             "object_labels_within_2px": n["object_right"] / max(1, n["object_labelled"]),
@@ -46,25 +46,25 @@ def label_shares(teacher: Teacher, pairs: list) -> dict[str, float]:
             "pixels": {"object": n["object"], "background": n["background"]}}
 
 
-def confidence_shares(pairs: list, tau: float, weights: "str | None" = None) -> dict[str, float]:
-    """The same shares when the labels were the teacher's calibrated confidence >= ``tau`` (``predict``, the
-    teacher's settings: refined, the default's working size, no test-time rotations) instead of the round trip."""
-    from doduo import load
-    from doduo.pretrained import DEFAULT_NETWORK_SIZE
+def teacher_labels(teacher: Teacher, pairs: list) -> list:
+    """The teacher's labels of each pair: its round-trip-consistent, in-view pixels and their flow."""
+    out = []
+    for p in pairs:
+        t = teacher.targets(_image(p.src), _image(p.dst))
+        out.append((t["valid"][0].cpu().numpy(), t["flow"][0].permute(1, 2, 0).cpu().numpy()))
+    return out
 
-    model = load(weights or "doduo", refine="dis", test_rotations=1, **DEFAULT_NETWORK_SIZE)
-    lab_obj = lab_bg = right = n_obj = n_bg = 0
+
+def confident_predictions(pairs: list, weights: str) -> list:
+    """Per pair the teacher's calibrated confidence [H, W] and flow [H, W, 2] (``predict`` with the teacher's
+    settings: refined, the default's working size and calibration, no test-time rotations)."""
+    model = load_as_default(weights)
+    model.test_rotations = 1
+    out = []
     for p in pairs:
         res = model.predict(p.src, p.dst)
-        conf = res.confidence[0].cpu().numpy()  # [H, W]
-        err = np.linalg.norm(res.flow[0].permute(1, 2, 0).cpu().numpy() - p.flow, axis=-1)  # [H, W]
-        obj, bg = (p.surface > 0) & p.valid, (p.surface == 0) & p.valid
-        n_obj, n_bg = n_obj + int(obj.sum()), n_bg + int(bg.sum())
-        lab_obj += int((conf >= tau)[obj].sum())
-        lab_bg += int((conf >= tau)[bg].sum())
-        right += int(((conf >= tau) & (err < 2.0))[obj].sum())
-    return {"object_labelled": lab_obj / n_obj, "background_labelled": lab_bg / n_bg,
-            "object_labels_within_2px": right / max(1, lab_obj)}
+        out.append((res.confidence[0].cpu().numpy(), res.flow[0].permute(1, 2, 0).cpu().numpy()))
+    return out
 
 
 def main() -> None:
@@ -76,15 +76,16 @@ def main() -> None:
     ap.add_argument("--by-confidence", type=float, nargs="*", default=[], metavar="TAU",
                     help="also: labels = the teacher's calibrated confidence >= TAU, for each TAU")
     args = ap.parse_args()
-    teacher = Teacher(args.weights or str(bundled_weights()), "cpu", args.round_trip)
+    weights = args.weights or str(bundled_weights())
     pairs = small_object_pairs(n=args.pairs)
-    r = label_shares(teacher, pairs)
+    r = shares(pairs, teacher_labels(Teacher(weights, "cpu", args.round_trip), pairs))
     print(f"round trip <= {args.round_trip:g} px: object pixels labelled {100 * r['object_labelled']:.1f} %, of those within 2 px of the truth "
           f"{100 * r['object_labels_within_2px']:.1f} %; background pixels labelled {100 * r['background_labelled']:.1f} % "
           f"({r['pixels']['object']} object and {r['pixels']['background']} background pixels); of the wrong object labels "
           f"{100 * r['wrong_object_labels_following_the_background']:.1f} % follow the background (within 4 px of its median flow)")
+    predictions = confident_predictions(pairs, weights) if args.by_confidence else []
     for tau in args.by_confidence:
-        c = r.setdefault("by_confidence", {})[str(tau)] = confidence_shares(pairs, tau, args.weights)
+        c = r.setdefault("by_confidence", {})[str(tau)] = shares(pairs, [(conf >= tau, flow) for conf, flow in predictions])
         print(f"confidence >= {tau:g}: object pixels labelled {100 * c['object_labelled']:.1f} %, of those within 2 px "
               f"{100 * c['object_labels_within_2px']:.1f} %; background pixels labelled {100 * c['background_labelled']:.1f} %")
     if args.json:
