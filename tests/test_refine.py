@@ -182,7 +182,8 @@ def test_a_weights_file_loads_as_the_default_ships():
     """``load_as_default``: the bundled weights file becomes ``doduo.load()`` itself (refinement, working size,
     test-time rotations and the calibration the rotation gate reads), where a plain load of the file gets the
     generic calibration."""
-    from doduo.pretrained import DEFAULT_ROTATIONS, bundled_weights, load_as_default
+    from doduo.loading import load_as_default
+    from doduo.pretrained import DEFAULT_ROTATIONS, bundled_weights
 
     default, same = doduo.load(), load_as_default(bundled_weights())
     assert same.calibration == default.calibration != doduo.load(str(bundled_weights()), refine="dis").confidence_calibration

@@ -16,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests"))
 import doduo  # noqa: E402
 from doduo.eval.stereo import evaluate_motorcycle  # noqa: E402
-from doduo.pretrained import bundled_weights, load_as_default  # noqa: E402
+from doduo.loading import load_as_default  # noqa: E402
+from doduo.pretrained import bundled_weights  # noqa: E402
 from test_default_model import identity_flow, shift_errors, static_drifts  # noqa: E402
 
 

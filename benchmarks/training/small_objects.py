@@ -13,7 +13,8 @@ import time
 from pathlib import Path
 
 import doduo
-from doduo.pretrained import bundled_weights, load_as_default
+from doduo.loading import load_as_default
+from doduo.pretrained import bundled_weights
 from doduo.train.validate import small_object_pairs, small_object_scores
 
 

@@ -49,3 +49,16 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
     if registered:  # the confidence's calibration fitted for this model (weights files: the generic one)
         model.calibration = shipped_calibration(model.name)
     return model
+
+
+def load_as_default(weights: "str | Path", device: str = "cpu") -> CorrespondenceModel:
+    """A weights file loaded the way ``doduo.load()`` ships its own network: refined by DIS at the default's
+    working size (``doduo.pretrained.DEFAULT_NETWORK_SIZE``), with its test-time rotations
+    (``DEFAULT_ROTATIONS``) and the shipped default's confidence calibration, which the rotation gate reads. For
+    comparing candidate weights with the shipped ones on equal terms (a plain ``load_model(path, ...)`` gives a
+    weights file the generic calibration)."""
+    from .pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_ROTATIONS
+
+    model = load_model(str(weights), device=device, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS)
+    model.calibration = shipped_calibration(f"{DEFAULT_MODEL}+dis")
+    return model

@@ -55,21 +55,6 @@ def bundled_weights() -> Path:
     return DEFAULT_SOURCE.path()
 
 
-def load_as_default(weights: PathLike, device: str = "cpu"):
-    """A weights file loaded the way ``doduo.load()`` ships its own network: refined by DIS at the default's
-    working size (:data:`DEFAULT_NETWORK_SIZE`), with its test-time rotations (:data:`DEFAULT_ROTATIONS`) and the
-    shipped default's confidence calibration, which the rotation gate reads. For comparing candidate weights
-    with the shipped ones on equal terms (a plain ``doduo.load(path, ...)`` gives a weights file the generic
-    calibration)."""
-    from .confidence import shipped_calibration
-    from .loading import load_model
-    from .registry import DEFAULT_MODEL
-
-    model = load_model(str(weights), device=device, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_ROTATIONS)
-    model.calibration = shipped_calibration(f"{DEFAULT_MODEL}+dis")
-    return model
-
-
 def weights_file(name: str) -> Optional[Path]:
     """The weights file behind a model name: the bundled file of a name whose weights ship with the
     package (``doduo``), a checkpoint path as given; None for other names (baselines, downloaded

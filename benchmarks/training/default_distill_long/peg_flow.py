@@ -17,7 +17,8 @@ import torch
 
 import doduo
 from doduo.manipulation.peg import PegTask
-from doduo.pretrained import DEFAULT_NETWORK_SIZE, bundled_weights, load_as_default
+from doduo.loading import load_as_default
+from doduo.pretrained import DEFAULT_NETWORK_SIZE, bundled_weights
 
 
 def peg_flow(model, task: PegTask, seed: int) -> tuple[float, float]:

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from doduo.pretrained import bundled_weights, load_as_default
+from doduo.loading import load_as_default
+from doduo.pretrained import bundled_weights
 from doduo.train.distill import Teacher
 from doduo.train.validate import small_object_pairs
 

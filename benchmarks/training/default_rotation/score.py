@@ -22,7 +22,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "rotation"))
 import doduo  # noqa: E402
-from doduo.pretrained import bundled_weights, load_as_default  # noqa: E402
+from doduo.loading import load_as_default  # noqa: E402
+from doduo.pretrained import bundled_weights  # noqa: E402
 from doduo.train.validate import (SELECTION_SIZE, pair_epe, selection_pairs, selection_scores,  # noqa: E402
                                   small_object_pairs, small_object_scores)
 from select_test_rotations import MIN_GAIN, SCORE_SLACK, rotated_pairs  # noqa: E402
