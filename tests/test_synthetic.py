@@ -204,6 +204,34 @@ def test_ordinary_motion_share_draws_the_default_ranges(photos, monkeypatch):
         load_config(None, ["synthetic.ordinary_motion=1.5"])
 
 
+def test_small_layers_share_renders_small_objects_moving_far(photos):
+    """``synthetic.small_layers``: that share of pairs has small layers moved far (the peg case of issue 23);
+    rendered, their layers cover less of the frame and move farther than the ordinary pairs' layers."""
+    from doduo.train.synthetic_data import SMALL_LAYER_SHIFT, SMALL_LAYER_SIZE, small_layers
+
+    r = small_layers(MotionRanges())
+    assert r.layer_size == SMALL_LAYER_SIZE and r.layer_shift == SMALL_LAYER_SHIFT and r.max_shift == MotionRanges.max_shift
+    stats = {}
+    for share in (0.0, 1.0):
+        cfg = SyntheticConfig(photo_dirs=["x"], small_layers=share, small_motion=0.0, photometric=False)
+        ds = SyntheticDataset(photos, photos.split(10)[0], [], cfg, (96, 128), seed=5)
+        areas, moves = [], []
+        for n in range(60):
+            p = ds.render(n)
+            bg = p.valid & (p.surface == 0)
+            for k in range(1, int(p.surface.max()) + 1):
+                on = p.valid & (p.surface == k)
+                if on.sum() >= 20 and bg.sum() >= 20:
+                    areas.append((p.surface == k).mean())
+                    moves.append(np.linalg.norm(np.median(p.flow[on], 0) - np.median(p.flow[bg], 0)))
+        stats[share] = (np.median(areas), np.median(moves), len(areas))
+    assert min(stats[0.0][2], stats[1.0][2]) >= 20, stats
+    assert stats[1.0][0] < 0.5 * stats[0.0][0], stats  # smaller objects
+    assert stats[1.0][1] > 1.2 * stats[0.0][1], stats  # moved farther from the background
+    with pytest.raises(ValueError, match="small_layers"):
+        load_config(None, ["synthetic.small_layers=-0.1"])
+
+
 def test_validation_pairs_use_only_held_out_photos(photos):
     cfg = SyntheticConfig(photo_dirs=["unused"], holdout_every=10, max_layers=0, photometric=False)
     pairs = validation_pairs(photos, cfg, (64, 96), n=3)

@@ -65,6 +65,7 @@ class SyntheticConfig:
     nonrigid: float = MotionRanges.nonrigid  # smooth deformation amplitude, share of the crop side
     small_motion: float = 0.2  # share of pairs whose motion ranges are shrunk to <= 20 % (precision near zero)
     ordinary_motion: float = 0.0  # share of pairs whose frame and layer rotation, scale and perspective are MotionRanges' defaults
+    small_layers: float = 0.0  # share of pairs whose layers are small objects moving far (doduo.train.synthetic_data.small_layers)
     photometric: bool = MotionRanges.photometric  # lighting / colour / blur / noise changes
 
 
@@ -249,7 +250,7 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     syn = cfg.synthetic
     if len(syn.scale) != 2 or not 0.0 < syn.scale[0] <= syn.scale[1]:
         raise ValueError(f"synthetic.scale must be [low, high] with 0 < low <= high (e.g. [0.5, 2.0]), got {syn.scale}")
-    for key in ("small_motion", "ordinary_motion"):
+    for key in ("small_motion", "ordinary_motion", "small_layers"):
         if not 0.0 <= getattr(syn, key) <= 1.0:
             raise ValueError(f"synthetic.{key} must be a share in [0, 1], got {getattr(syn, key)}")
     for key in ("max_rotation", "layer_rotation"):

@@ -21,6 +21,8 @@ from .media import Clip, PhotoCollection
 from .synthetic import MotionRanges, SyntheticPair, fit_background, flow_at_cells, render_pair
 
 SMALL_MOTION_MAX = 0.2  # "small motion" pairs shrink every motion range by a factor in (0, 0.2]
+SMALL_LAYER_SIZE = (0.08, 0.2)  # "small layers" pairs: a layer's side, share of the crop's longer side ...
+SMALL_LAYER_SHIFT = 0.4  # ... moved up to this share of the crop's longer side (a peg across a robot's view)
 
 
 def motion_ranges(cfg: SyntheticConfig) -> MotionRanges:
@@ -34,6 +36,12 @@ def ordinary(r: MotionRanges) -> MotionRanges:
     """``r`` with the frame's and the layers' rotation, the zoom and the perspective of :class:`MotionRanges`' defaults."""
     d = MotionRanges()
     return replace(r, max_rotation=d.max_rotation, scale=d.scale, perspective=d.perspective, layer_rotation=d.layer_rotation)
+
+
+def small_layers(r: MotionRanges) -> MotionRanges:
+    """``r`` with small layers moving far (:data:`SMALL_LAYER_SIZE`, :data:`SMALL_LAYER_SHIFT`): small objects
+    that move much more than their own size, which the default's teacher labels badly (issue 23)."""
+    return replace(r, layer_size=SMALL_LAYER_SIZE, layer_shift=SMALL_LAYER_SHIFT)
 
 
 def shrink(r: MotionRanges, f: float) -> MotionRanges:
@@ -107,6 +115,8 @@ class SyntheticDataset(Dataset):
         ranges = self.ranges
         if self.cfg.ordinary_motion > 0 and rng.random() < self.cfg.ordinary_motion:  # no draw at 0: earlier runs' pairs kept
             ranges = ordinary(ranges)
+        if self.cfg.small_layers > 0 and rng.random() < self.cfg.small_layers:  # no draw at 0, as above
+            ranges = small_layers(ranges)
         if rng.random() < self.cfg.small_motion:
             ranges = shrink(ranges, float(rng.uniform(0.0, SMALL_MOTION_MAX)))
         return render_pair(rng, background, layers, self.size, replace(ranges, max_layers=n_layers))
