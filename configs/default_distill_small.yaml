@@ -7,6 +7,8 @@
 base: default_distill_long.yaml
 synthetic:
   small_layers: 0.5
+model:
+  prior_bf16: false  # the long run's host had no native bf16, so its prior ran in float32; this host has it: kept equal
 seed: 24680
 optim:
   steps: 1500

@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# Distillation with small objects (docs/training.md, "Distillation with small objects"; its rule written before the
+# run), as run on 2026-12-24: the run (1500 steps, two threads), then the rule's candidates scored (score.py --rule
+# network, with the small-object set).
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+D=benchmarks/training/default_distill_small
+PATH=.venv/bin:$PATH
+doduo train run configs/default_distill_small.yaml > /tmp/default_distill_small.log 2>&1
+S=runs/default_distill_small/snapshots
+python benchmarks/training/default_rotation/score.py --rule network $S/step_000500.safetensors $S/step_001000.safetensors \
+    runs/default_distill_small/model.safetensors --json $D/scores.json | tee $D/scores.log
+cp runs/default_distill_small/metrics.csv $D/metrics.csv
+cp runs/default_distill_small/config.yaml $D/config.resolved.yaml
+cp runs/default_distill_small/inputs.json $D/inputs.json
