@@ -35,6 +35,7 @@ RUN = {
     "benchmarks/performance/bench_refine.py": "test_bench_large_and_refine_run",
     "benchmarks/performance/bench_speed.py": "test_bench_speed_runs_and_reports_ratios",
     "benchmarks/refinement/select_refinement.py": "test_select_refinement_runs",
+    "benchmarks/refinement/small_objects.py": "test_refinement_small_objects_runs (tests/test_refinement_scripts.py)",
     "benchmarks/rotation/select_test_rotations.py": "test_select_test_rotations_runs",
     "benchmarks/rotation/select_rotation_gate.py": "test_select_rotation_gate_runs",
     "benchmarks/rotation/gate/cost_check.py": "test_select_rotation_gate_runs",

@@ -13,3 +13,8 @@ python benchmarks/training/default_rotation/score.py --rule network $S/step_0005
 cp runs/default_distill_small/metrics.csv $D/metrics.csv
 cp runs/default_distill_small/config.yaml $D/config.resolved.yaml
 cp runs/default_distill_small/inputs.json $D/inputs.json
+# no candidate passes the rule (scores.log); the small objects as shipped and as the network alone
+python benchmarks/training/small_objects.py runs/default_distill_small/model.safetensors \
+    runs/default_distill_small/snapshots/step_000500.safetensors --json $D/small_objects.json > $D/small_objects.log
+# why the refined default does not follow the network alone there: variants of the DIS stage (information only)
+python benchmarks/refinement/small_objects.py --json benchmarks/refinement/small_objects.json > benchmarks/refinement/small_objects.log

@@ -1,0 +1,113 @@
+"""Can the refinement keep a small object's large displacement? The shipped default with variants of its DIS stage,
+on the small-object set and the selection set (held-out photos only; docs/training.md, "Distillation with small
+objects"). Measured after both distillation runs lost small objects as shipped while their networks alone gained;
+for information, nothing here is shipped. Usage:
+
+    python benchmarks/refinement/small_objects.py [--json OUT.json] [--pairs 24] [--selection-pairs N]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import cv2
+import numpy as np
+import torch
+
+from doduo.loading import load_as_default
+from doduo.pretrained import bundled_weights
+from doduo.refine import DIS_PRESETS, DISRefiner
+from doduo.train.validate import selection_pairs, selection_scores, small_object_pairs, small_object_scores
+
+
+@dataclass(frozen=True)
+class CoarsestScale:
+    """The shipped DIS stage started from the initial flow at pyramid level ``level`` (OpenCV's own: 3 at 256 px)."""
+
+    level: int
+    base: DISRefiner = DISRefiner()
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
+        dis = cv2.DISOpticalFlow_create(DIS_PRESETS[self.base.preset])
+        dis.setVariationalRefinementIterations(self.base.variational_iterations)
+        dis.setCoarsestScale(self.level)
+        return dis.calc(src, dst, np.array(flow, dtype=np.float32, order="C"))
+
+
+def patch_error(src: np.ndarray, dst: np.ndarray, flow: np.ndarray, k: int, zero_mean: bool) -> np.ndarray:
+    """Mean absolute grey difference [H, W] over k x k patches between ``src`` and ``dst`` warped back by ``flow``
+    [H, W, 2] (255 where the target is outside); ``zero_mean`` removes each patch's mean first."""
+    h, w = src.shape
+    xs, ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+    mx, my = xs + flow[..., 0], ys + flow[..., 1]
+    warped = cv2.remap(dst.astype(np.float32), mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    s = src.astype(np.float32)
+    if zero_mean:
+        warped, s = warped - cv2.boxFilter(warped, -1, (k, k)), s - cv2.boxFilter(s, -1, (k, k))
+    err = cv2.boxFilter(np.abs(warped - s), -1, (k, k))
+    err[(mx < 0) | (mx > w - 1) | (my < 0) | (my > h - 1)] = 255.0
+    return err
+
+
+@dataclass(frozen=True)
+class Guarded:
+    """The shipped DIS stage, with the network's flow kept at pixels where the refinement moved it more than ``dist``
+    px and made the k x k patch error worse by more than ``margin`` grey levels."""
+
+    k: int = 9
+    margin: float = 2.0
+    dist: float = 3.0
+    zero_mean: bool = False
+    base: DISRefiner = DISRefiner()
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
+        ref = self.base(src, dst, flow)
+        worse = patch_error(src, dst, flow, self.k, self.zero_mean) + self.margin < patch_error(src, dst, ref, self.k, self.zero_mean)
+        keep = worse & (np.linalg.norm(ref - flow, axis=-1) > self.dist)
+        out = ref.copy()
+        out[keep] = flow[keep]
+        return out
+
+
+VARIANTS: dict[str, Optional[object]] = {
+    "shipped (DIS medium, OpenCV's coarsest scale)": None,
+    "coarsest scale 2": CoarsestScale(2),
+    "coarsest scale 1": CoarsestScale(1),
+    "guard: 9x9 patches, margin 2, moved > 3 px": Guarded(),
+    "guard: zero-mean 9x9 patches, margin 2": Guarded(zero_mean=True),
+    "guard: zero-mean 15x15 patches, margin 2": Guarded(k=15, zero_mean=True),
+    "guard: zero-mean 9x9 patches, margin 5": Guarded(margin=5.0, zero_mean=True),
+}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--pairs", type=int, default=24, help="small-object pairs (default 24; the selection set as the rule's)")
+    ap.add_argument("--selection-pairs", type=int, default=None, help="selection pairs (default: the rule's)")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    small = small_object_pairs(n=args.pairs)
+    sel = selection_pairs() if args.selection_pairs is None else selection_pairs(n=args.selection_pairs)
+    out = {}
+    for name, refiner in VARIANTS.items():
+        start = time.perf_counter()
+        model = load_as_default(str(bundled_weights()))
+        if refiner is not None:
+            model.refiner = refiner
+        so, ss = small_object_scores(model, small), selection_scores(model, sel)
+        out[name] = {"small_objects": so, "selection": ss}
+        print(f"{name}: small-object EPE {so['object_epe']:.2f} px ({100 * so['object_within_8']:.1f} % within 8 px); "
+              f"selection score {ss['score']:.3f} px (synthetic {ss['synthetic_epe']:.3f}, shift {ss['shift_epe']:.3f}) "
+              f"({time.perf_counter() - start:.0f} s)", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""benchmarks/refinement/small_objects.py: it runs, and its guard gives back the flow a refinement spoils."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+
+import cv2
+import numpy as np
+
+from test_benchmark_scripts import ROOT, run
+
+
+def test_refinement_small_objects_runs(tmp_path):
+    out = run("benchmarks/refinement/small_objects.py", "--pairs", "2", "--selection-pairs", "2", "--json", str(tmp_path / "r.json"))
+    res = json.loads((tmp_path / "r.json").read_text())
+    assert len(res) == 7 and "coarsest scale 1" in out.stdout
+    assert all(np.isfinite(r["small_objects"]["object_epe"]) and r["selection"]["score"] > 0 for r in res.values())
+
+
+def test_refinement_guard_keeps_the_flow_the_refinement_spoils():
+    """The guard's patch error is ~0 for the exact flow of a shifted pair and large for no flow, so where a
+    refinement replaced the exact flow by zero, the guard gives the exact flow back."""
+    spec = importlib.util.spec_from_file_location("rso", ROOT / "benchmarks/refinement/small_objects.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["rso"] = mod  # its dataclasses look their module up
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        del sys.modules["rso"]
+    rng = np.random.default_rng(0)
+    img = cv2.GaussianBlur(rng.integers(0, 255, (64, 96)).astype(np.uint8), (3, 3), 0)
+    src, dst = img[:, 8:72].copy(), img[:, 16:80].copy()  # the content moves by -8 px in x
+    exact = np.zeros((64, 64, 2), np.float32)
+    exact[..., 0] = -8.0
+    inner = (slice(8, -8), slice(16, -8))
+    assert mod.patch_error(src, dst, exact, 9, False)[inner].max() < 1.0
+    assert mod.patch_error(src, dst, np.zeros_like(exact), 9, False)[inner].mean() > 10.0
+    guard = mod.Guarded(base=lambda s, d, f: np.zeros_like(f))  # a "refinement" that spoils everything
+    np.testing.assert_array_equal(guard(src, dst, exact)[inner], exact[inner])
