@@ -12,9 +12,10 @@ from test_benchmark_scripts import ROOT, run
 
 
 def test_refinement_small_objects_runs(tmp_path):
-    out = run("benchmarks/refinement/small_objects.py", "--pairs", "2", "--selection-pairs", "2", "--json", str(tmp_path / "r.json"))
+    out = run("benchmarks/refinement/small_objects.py", "--pairs", "2", "--selection-pairs", "2", "--only", "shipped",
+              "--only", "peak > 0.5, moved > 8 px, zero", "--only", "coarsest scale 1", "--json", str(tmp_path / "r.json"))
     res = json.loads((tmp_path / "r.json").read_text())
-    assert len(res) == 7 and "coarsest scale 1" in out.stdout
+    assert len(res) == 3 and "coarsest scale 1" in out.stdout
     assert all(np.isfinite(r["small_objects"]["object_epe"]) and r["selection"]["score"] > 0 for r in res.values())
 
 

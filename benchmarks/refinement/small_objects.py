@@ -1,6 +1,7 @@
 """Can the refinement keep a small object's large displacement? The shipped default with variants of its DIS stage,
 on the small-object set and the selection set (held-out photos only; docs/training.md, "Distillation with small
-objects"). Measured after both distillation runs lost small objects as shipped while their networks alone gained;
+objects"). The variants replace the DIS stage, or guard it with the network's own peak matching probability.
+Measured after both distillation runs lost small objects as shipped while their networks alone gained;
 for information, nothing here is shipped. Usage:
 
     python benchmarks/refinement/small_objects.py [--json OUT.json] [--pairs 24] [--selection-pairs N]
@@ -12,7 +13,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Callable, Optional
 
 import cv2
 import numpy as np
@@ -73,14 +74,47 @@ class Guarded:
         return out
 
 
-VARIANTS: dict[str, Optional[object]] = {
+def peak_guard(model, min_peak: float, dist: float = 8.0, margin: Optional[float] = None) -> None:
+    """Give ``model``'s stage the network's own cue: keep the network's flow at pixels where DIS moved it more than
+    ``dist`` px and the network's peak matching probability (its 1/8 cell's) exceeds ``min_peak``; with ``margin``,
+    only where the network's zero-mean 9x9 patch error is also lower than the refined one's by that much."""
+    from doduo.io import to_gray_u8
+    from doduo.refine import refine_result
+
+    def staged(res, a, b, hw):  # the stage of doduo.interface.CorrespondenceModel._staged, guarded
+        net = res.flow.clone()  # [B, 2, H, W] stage pixels
+        peak = torch.nn.functional.interpolate(res.peak_probability[:, None].float(), size=net.shape[-2:], mode="nearest")[:, 0]
+        res = refine_result(model.refiner, res, a, b)
+        keep = ((res.flow - net).norm(dim=1) > dist) & (peak > min_peak)  # [B, H, W]
+        if margin is not None:
+            for i, (ga, gb) in enumerate(zip(to_gray_u8(a), to_gray_u8(b))):
+                fn, fr = (f[i].permute(1, 2, 0).numpy() for f in (net, res.flow))
+                keep[i] &= torch.from_numpy(patch_error(ga, gb, fn, 9, True) + margin < patch_error(ga, gb, fr, 9, True))
+        res.flow = torch.where(keep[:, None], net, res.flow)
+        return model._rescale(res, hw, tuple(a.shape[-2:]))
+
+    model._staged = staged
+
+
+def refiner(r) -> Callable:
+    """A variant that replaces the model's DIS stage by ``r``."""
+    return lambda model: setattr(model, "refiner", r)
+
+
+VARIANTS: dict[str, Optional[Callable]] = {
     "shipped (DIS medium, OpenCV's coarsest scale)": None,
-    "coarsest scale 2": CoarsestScale(2),
-    "coarsest scale 1": CoarsestScale(1),
-    "guard: 9x9 patches, margin 2, moved > 3 px": Guarded(),
-    "guard: zero-mean 9x9 patches, margin 2": Guarded(zero_mean=True),
-    "guard: zero-mean 15x15 patches, margin 2": Guarded(k=15, zero_mean=True),
-    "guard: zero-mean 9x9 patches, margin 5": Guarded(margin=5.0, zero_mean=True),
+    "coarsest scale 2": refiner(CoarsestScale(2)),
+    "coarsest scale 1": refiner(CoarsestScale(1)),
+    "guard: 9x9 patches, margin 2, moved > 3 px": refiner(Guarded()),
+    "guard: zero-mean 9x9 patches, margin 2": refiner(Guarded(zero_mean=True)),
+    "guard: zero-mean 15x15 patches, margin 2": refiner(Guarded(k=15, zero_mean=True)),
+    "guard: zero-mean 9x9 patches, margin 5": refiner(Guarded(margin=5.0, zero_mean=True)),
+    "peak guard: peak > 0.3, moved > 8 px": lambda m: peak_guard(m, 0.3),
+    "peak guard: peak > 0.5, moved > 8 px": lambda m: peak_guard(m, 0.5),
+    "peak guard: peak > 0.7, moved > 8 px": lambda m: peak_guard(m, 0.7),
+    "peak guard: peak > 0.5, moved > 16 px": lambda m: peak_guard(m, 0.5, dist=16.0),
+    "peak guard: peak > 0.5, moved > 8 px, zero-mean patches better": lambda m: peak_guard(m, 0.5, margin=0.0),
+    "peak guard: peak > 0.7, moved > 8 px, zero-mean patches better by 2": lambda m: peak_guard(m, 0.7, margin=2.0),
 }
 
 
@@ -90,16 +124,19 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--pairs", type=int, default=24, help="small-object pairs (default 24; the selection set as the rule's)")
     ap.add_argument("--selection-pairs", type=int, default=None, help="selection pairs (default: the rule's)")
+    ap.add_argument("--only", action="append", help="run only the variants whose name contains this (repeatable)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     small = small_object_pairs(n=args.pairs)
     sel = selection_pairs() if args.selection_pairs is None else selection_pairs(n=args.selection_pairs)
     out = {}
-    for name, refiner in VARIANTS.items():
+    for name, apply in VARIANTS.items():
+        if args.only and not any(o in name for o in args.only):
+            continue
         start = time.perf_counter()
         model = load_as_default(str(bundled_weights()))
-        if refiner is not None:
-            model.refiner = refiner
+        if apply is not None:
+            apply(model)
         so, ss = small_object_scores(model, small), selection_scores(model, sel)
         out[name] = {"small_objects": so, "selection": ss}
         print(f"{name}: small-object EPE {so['object_epe']:.2f} px ({100 * so['object_within_8']:.1f} % within 8 px); "

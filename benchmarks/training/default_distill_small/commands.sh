@@ -18,3 +18,7 @@ python benchmarks/training/small_objects.py runs/default_distill_small/model.saf
     runs/default_distill_small/snapshots/step_000500.safetensors --json $D/small_objects.json > $D/small_objects.log
 # why the refined default does not follow the network alone there: variants of the DIS stage (information only)
 python benchmarks/refinement/small_objects.py --json benchmarks/refinement/small_objects.json > benchmarks/refinement/small_objects.log
+# (the run above was stopped by a time limit after its first seven variants, which its log holds; the JSON is of an
+# earlier complete run of those seven, same figures); the peak guards:
+python benchmarks/refinement/small_objects.py --only "peak guard" --json benchmarks/refinement/small_objects_peak.json \
+    > benchmarks/refinement/small_objects_peak.log
