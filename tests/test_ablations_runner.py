@@ -3,22 +3,16 @@ its switch only (compared field by field); nothing is trained here."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import json
 import shlex
-import sys
-from pathlib import Path
 
 import pytest
 
 from doduo.train import TrainConfig, load_config, save_config
 from doduo.train.config import to_dict
+from script_modules import ROOT, script_module
 
-ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("ablations_runner", ROOT / "benchmarks" / "ablations.py")
-abl = importlib.util.module_from_spec(spec)
-sys.modules["ablations_runner"] = abl
-spec.loader.exec_module(abl)
+abl = script_module("benchmarks/ablations.py", "ablations_runner")
 
 PHOTOS = ["/usr/share/backgrounds", "/usr/share/wallpapers"]
 # what each row changes relative to the paper row (besides out_dir)

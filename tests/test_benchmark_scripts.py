@@ -5,14 +5,13 @@ of the default (e.g. its refinement stage) or of a library function a script cal
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from script_modules import ROOT, run, script_module
+
 OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
 VTEST = OPENCV_DATA / "vtest.avi"
 ALOE = OPENCV_DATA / "aloeL.jpg"
@@ -67,13 +66,6 @@ EXEMPT = {
     "benchmarks/performance/alternated.py": "no main: the timing helper of int8_check.py (run by its test), "
                                             "onnxruntime_check.py and compile_check.py",
 }
-
-
-def run(script: str, *args: str, timeout: int = 600) -> subprocess.CompletedProcess:
-    out = subprocess.run([sys.executable, str(ROOT / script), *args], capture_output=True, text=True, cwd=ROOT,
-                         timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"})
-    assert out.returncode == 0, out.stderr[-3000:]
-    return out
 
 
 def _has_main(path: Path) -> bool:
@@ -215,13 +207,8 @@ def test_select_rotation_gate_runs(tmp_path):
 
 
 def test_gate_rule_with_the_moderate_set_keeps_the_incumbent_unless_clearly_better():
-    import importlib.util
-    import sys
-
     sys.path.insert(0, str(ROOT / "benchmarks" / "rotation"))
-    spec = importlib.util.spec_from_file_location("gate", ROOT / "benchmarks/rotation/select_rotation_gate.py")
-    gate = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gate)
+    gate = script_module("benchmarks/rotation/select_rotation_gate.py", "gate")
     keys = [gate.key(c) for c in gate.candidates((0.0, 0.1))]
 
     def results(better: str, mean: float) -> dict:
@@ -251,12 +238,7 @@ def test_wide_motion_score_runs(tmp_path):
 
 def _score_script():
     """benchmarks/training/default_rotation/score.py as a module (its rules)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("score", ROOT / "benchmarks/training/default_rotation/score.py")
-    score = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(score)
-    return score
+    return script_module("benchmarks/training/default_rotation/score.py", "score")
 
 
 def _candidate(shipped_score: float, rotated: float, alone: float) -> dict:
@@ -363,11 +345,7 @@ def test_castle_by_angle_runs(tmp_path):
 
 
 def test_castle_by_angle_needs_a_turning_camera():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("cba", ROOT / "benchmarks/rotation/castle_by_angle.py")
-    cba = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(cba)
+    cba = script_module("benchmarks/rotation/castle_by_angle.py", "cba")
     import numpy as np
 
     assert cba.gap_buckets(np.array([0.0, 5.0, 11.0, 13.0, 30.0, 40.0])) == [(1, 2), (3, 3), (4, 5)]

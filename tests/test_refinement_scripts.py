@@ -1,14 +1,12 @@
 """benchmarks/refinement/small_objects.py: it runs, and its guard gives back the flow a refinement spoils."""
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 
 import cv2
 import numpy as np
 
-from test_benchmark_scripts import ROOT, run
+from script_modules import run, script_module
 
 
 def test_refinement_small_objects_runs(tmp_path):
@@ -22,13 +20,7 @@ def test_refinement_small_objects_runs(tmp_path):
 def test_refinement_guard_keeps_the_flow_the_refinement_spoils():
     """The guard's patch error is ~0 for the exact flow of a shifted pair and large for no flow, so where a
     refinement replaced the exact flow by zero, the guard gives the exact flow back."""
-    spec = importlib.util.spec_from_file_location("rso", ROOT / "benchmarks/refinement/small_objects.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["rso"] = mod  # its dataclasses look their module up
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        del sys.modules["rso"]
+    mod = script_module("benchmarks/refinement/small_objects.py", "refinement_small_objects")
     rng = np.random.default_rng(0)
     img = cv2.GaussianBlur(rng.integers(0, 255, (64, 96)).astype(np.uint8), (3, 3), 0)
     src, dst = img[:, 8:72].copy(), img[:, 16:80].copy()  # the content moves by -8 px in x
