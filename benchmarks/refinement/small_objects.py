@@ -19,9 +19,10 @@ import cv2
 import numpy as np
 import torch
 
+from doduo.io import to_gray_u8
 from doduo.loading import load_as_default
 from doduo.pretrained import bundled_weights
-from doduo.refine import DIS_PRESETS, DISRefiner
+from doduo.refine import DIS_PRESETS, DISRefiner, refine_result
 from doduo.train.validate import selection_pairs, selection_scores, small_object_pairs, small_object_scores
 
 
@@ -78,9 +79,6 @@ def peak_guard(model, min_peak: float, dist: float = 8.0, margin: Optional[float
     """Give ``model``'s stage the network's own cue: keep the network's flow at pixels where DIS moved it more than
     ``dist`` px and the network's peak matching probability (its 1/8 cell's) exceeds ``min_peak``; with ``margin``,
     only where the network's zero-mean 9x9 patch error is also lower than the refined one's by that much."""
-    from doduo.io import to_gray_u8
-    from doduo.refine import refine_result
-
     def staged(res, a, b, hw):  # the stage of doduo.interface.CorrespondenceModel._staged, guarded
         net = res.flow.clone()  # [B, 2, H, W] stage pixels
         peak = torch.nn.functional.interpolate(res.peak_probability[:, None].float(), size=net.shape[-2:], mode="nearest")[:, 0]
