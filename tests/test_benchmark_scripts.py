@@ -44,6 +44,7 @@ RUN = {
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
+    "benchmarks/performance/bf16_features.py": "test_bf16_features_runs",
     "benchmarks/training/default_distill_long/teacher_labels.py": "test_teacher_labels_runs",
 }
 # scripts not run here, and why
@@ -161,6 +162,15 @@ def test_bench_large_and_refine_run():
     assert r["size"] == "64x64" and not r["bf16"] and r["seconds"] > 0 and r["peak_rss_mb"] > 100
     out = run("benchmarks/performance/bench_refine.py", "--sizes", "64x64", "--repeat", "1")
     assert "64x64: network " in out.stdout and "DIS refinement" in out.stdout
+
+
+def test_bf16_features_runs(tmp_path):
+    run("benchmarks/performance/bf16_features.py", "--quick", "--modes", "features", "--threads", "1",
+        "--json", str(tmp_path / "r.json"))
+    r = json.loads((tmp_path / "r.json").read_text())
+    f = r["modes"]["features"]
+    assert r["quick"] and set(f) >= {"castle", "motorcycle", "stress", "rotation", "selection", "small_objects"}
+    assert 0 < f["selection"]["score"] < 20 and f["motorcycle"]["epe"] < 8 and f["castle"]["delta_avg"] > 0.3
 
 
 def test_int8_check_runs():

@@ -108,8 +108,8 @@ def test_every_model_command_takes_the_same_model_options():
 @pytest.mark.parametrize("path", sorted(MODEL_COMMANDS))
 def test_model_options_parse_the_same_everywhere(path):
     args = build_parser().parse_args(MODEL_COMMANDS[path] + SHARED)
-    assert (args.model, args.device, args.resolution, args.bf16, args.max_pixels) == ("zero", "cpu", [32, 48], True, 0)
-    assert model_options(args) == {"resolution": (32, 48), "max_pixels": None, "bf16": True}  # 0 = no pixel budget
+    assert (args.model, args.device, args.resolution, args.bf16, args.max_pixels) == ("zero", "cpu", [32, 48], "prior", 0)
+    assert model_options(args) == {"resolution": (32, 48), "max_pixels": None, "bf16": "prior"}  # 0 = no pixel budget
     plain = build_parser().parse_args(MODEL_COMMANDS[path])
     assert plain.model is None and model_options(plain) == {} and plain.device == "cpu"
 
@@ -118,10 +118,30 @@ def test_model_options_describe_the_doduo_method():
     args = build_parser().parse_args(["eval", "articulation", "--methods", "oracle", "doduo", "dis",
                                       "--model", "runs/x.safetensors", "--bf16"])
     assert method_options(args, args.methods) == (["oracle", "runs/x.safetensors", "dis"],
-                                                  {"runs/x.safetensors": {"bf16": True}})
+                                                  {"runs/x.safetensors": {"bf16": "prior"}})
     plain = build_parser().parse_args(["eval", "manipulation"])
     assert method_options(plain, plain.methods) == (["doduo", "dinov2-softargmax", "dis"], {"doduo": {}})
     assert method_options(plain, ["oracle", "dis"]) == (["oracle", "dis"], {})
+
+
+@pytest.mark.parametrize("words, mode, label", [(["--bf16"], "prior", "doduo (bf16)"),
+                                               (["--bf16", "off"], False, "doduo (fp32)"),
+                                               (["--bf16", "features"], "features", "doduo (bf16 features)"),
+                                               (["--bf16", "auto"], "auto", "doduo (bf16 auto)")])
+def test_bf16_takes_a_mode_and_names_the_row(words, mode, label):
+    from doduo.eval.benchmarks import model_label
+
+    opts = model_options(build_parser().parse_args(["match", "a.png", "b.png", "-o", "out"] + words))
+    assert opts == {"bf16": mode} and model_label("doduo", opts) == label
+    assert model_label("doduo", {}) == "doduo"  # not given: the model's own precision
+
+
+def test_a_bad_bf16_mode_is_one_line(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["match", "a.png", "b.png", "-o", "out", "--bf16", "half"])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("doduo match: error: argument --bf16: invalid choice: 'half' (choose from ")
+    assert all(m in err for m in ("off", "auto", "prior", "features", "all"))
 
 
 def test_model_options_without_the_doduo_method_are_refused(tmp_path, capsys):

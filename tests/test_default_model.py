@@ -63,6 +63,18 @@ def network(model):
     return alone
 
 
+@pytest.fixture(scope="module")
+def other_precision(model):
+    """The default in the precision this CPU's default does not run: bf16 features where ``auto`` gives float32,
+    float32 where it gives bf16 features (so both are checked on every machine)."""
+    from doduo.precision import native_bf16
+
+    assert model.bf16 == ("features" if native_bf16("cpu") else False)  # the default's "auto"
+    other = doduo.load(bf16="features" if model.bf16 is False else False)
+    assert other.bf16 != model.bf16 and other.net.features_bf16 == (other.bf16 == "features")
+    return other
+
+
 def photo(size: tuple[int, int] = (256, 320)) -> np.ndarray:
     """A real photograph (scikit-image's coffee), resized to (H, W)."""
     from skimage.data import coffee
@@ -129,6 +141,16 @@ def test_eight_pixel_shift_regression(network, dx, dy):
 @pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
 def test_eight_pixel_shift_is_recovered(model, dx, dy):
     assert (shift_errors(model, dx, dy) < 1.0).mean() >= 0.90
+
+
+@pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
+def test_eight_pixel_shift_is_recovered_in_the_other_precision(other_precision, dx, dy):
+    assert (shift_errors(other_precision, dx, dy) < 1.0).mean() >= 0.90
+
+
+def test_identical_pair_gives_zero_flow_in_the_other_precision(other_precision):
+    mag = identity_flow(other_precision)
+    assert mag.mean() < 0.5 and (mag < 1.0).mean() >= 0.95
 
 
 needs_vtest = pytest.mark.skipif(not VTEST.is_file(), reason="opencv-doc's vtest.avi not installed (scripts/setup.sh installs it)")

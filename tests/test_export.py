@@ -39,3 +39,15 @@ def test_onnx_export_runs_in_onnxruntime(tmp_path, official_ckpt, reference):
     with torch.no_grad():
         ref = model.net(a, b).flow.numpy()
     assert np.abs(out - ref).max() < 1e-2  # onnxruntime kernels round differently (~3e-3 px seen)
+
+
+def test_export_of_a_bf16_features_model_is_float32_and_restores_the_setting(tmp_path, official_ckpt, reference):
+    model = doduo.load(str(official_ckpt), bf16="features")
+    path = export_model(model, (64, 80), tmp_path / "doduo.pt2", fmt="torch")
+    assert model.net.features_bf16  # restored after export
+    a, b = _inputs(reference)
+    with torch.no_grad():
+        flow, _ = torch.export.load(str(path)).module()(a, b)
+        model.net.features_bf16 = False
+        ref = model.net(a, b).flow  # the float32 network
+    torch.testing.assert_close(flow, ref, atol=1e-5, rtol=0)

@@ -60,7 +60,7 @@ def fast_default():
 
 def test_the_default_runs_its_network_at_its_own_size_and_refines_at_the_input_size(fast_default):
     opts = get_spec("doduo").refined_options
-    assert set(opts) == {"max_side", "prior_stride", "test_rotations", "rotation_gate", "rotation_margin"}
+    assert set(opts) == {"max_side", "prior_stride", "bf16", "test_rotations", "rotation_gate", "rotation_margin"}
     m = fast_default
     assert m.max_side == opts["max_side"] and m.net.prior_stride == opts["prior_stride"]
     assert (m.test_rotations, m.rotation_gate, m.rotation_margin) == (8, 0.2, 0.05)  # docs/training.md's gated rotations
@@ -116,6 +116,10 @@ def test_match_names_both_sizes(tmp_path, capsys):
     assert "network at 128x80, refinement at 224x144" in captured.err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["working_size"] == [80, 128] and summary["refine_size"] == [144, 224]
+    from doduo.precision import native_bf16
+
+    mode = "features" if native_bf16("cpu") else False  # the default's "auto"
+    assert summary["bf16"] == mode and (f"; bf16 {mode}" in captured.err) == bool(mode)
 
 
 def test_a_growing_side_bounds_large_inputs_by_a_share_of_their_side():

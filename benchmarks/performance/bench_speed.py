@@ -4,7 +4,10 @@ Run: ``.venv/bin/python benchmarks/performance/bench_speed.py --json benchmarks/
 (options: ``--sizes 256x256 480x848 ...``, ``--rounds N``, ``--threads N``, ``--contenders ...``).
 
 Contenders (``name: what``):
-- ``default``: ``doduo.load()`` as shipped (the network at its own working size, DIS at the input size);
+- ``default``: ``doduo.load()`` as shipped (the network at its own working size, DIS at the input size; its CNN
+  encoder and transformer in bfloat16 where the CPU has it natively, ``bf16="auto"``);
+- ``default-fp32``: the same in float32 throughout (``doduo.load(bf16=False)``; the default itself on a CPU
+  without native bfloat16);
 - ``confidence``: the default's ``predict`` (the flow with its per-pixel confidence and visibility,
   docs/confidence.md: the backward flow and the cues besides);
 - ``network``: ``doduo.load(refine=None)``, the paper's method (the network at the input size under the
@@ -33,7 +36,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SIZES = ("256x256", "480x848", "720x1280", "1080x1920", "2160x3840")
-CONTENDERS = ("default", "confidence", "network", "dis", "authors")
+CONTENDERS = ("default", "default-fp32", "confidence", "network", "dis", "authors")
 AUTHORS_MAX_PIXELS = 480 * 848
 SLOW, SLOW_ONE_ROUND = ("network", "authors"), 480 * 848  # these run one round from this many pixels on
 
@@ -67,7 +70,8 @@ def child(kind: str, h: int, w: int, threads: int) -> dict:
         import doduo
 
         warnings.simplefilter("ignore")  # the pixel-budget notice of the network alone at large sizes
-        model = doduo.load(refine=None) if kind == "network" else doduo.load()
+        opts = {"network": {"refine": None}, "default-fp32": {"bf16": False}}.get(kind, {})
+        model = doduo.load(**opts)
         run = (lambda: model.predict(src, dst)) if kind == "confidence" else (lambda: model.flow(src, dst))  # noqa: E731
     with torch.no_grad():
         run()

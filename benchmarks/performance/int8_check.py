@@ -41,7 +41,7 @@ def frames(size: tuple[int, int], gap: int) -> torch.Tensor:
 def main() -> None:
     args = check_arguments(__doc__)
     torch.set_num_threads(args.threads)
-    net = doduo.load().net
+    net = doduo.load(bf16=False).net  # float32 throughout, the int8 copy beside it
     with warnings.catch_warnings():  # torch.ao's deprecation notice (torchao is the successor; not installed)
         warnings.simplefilter("ignore")
         q_net = copy.deepcopy(net)

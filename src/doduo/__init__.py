@@ -28,7 +28,9 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             official checkpoint (torch file with ``state_dict``), a bare state dict, or a
             ``.safetensors`` file written by ``doduo train`` (see :mod:`doduo.weights`).
         device: torch device string.
-        **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=True``, ``max_side=512``,
+        **options: model options, e.g. ``resolution=(256, 256)``, ``bf16=False`` (float32 throughout; the modes:
+            :data:`doduo.precision.BF16_MODES`; the refined ``doduo`` runs ``"auto"``, its CNN encoder and
+            transformer in bfloat16 where the device has it natively, ``doduo.pretrained.DEFAULT_PRECISION``), ``max_side=512``,
             ``max_pixels=N`` (the pixel budget, default :data:`doduo.sizing.DEFAULT_MAX_PIXELS`: larger
             inputs are downscaled with a :class:`doduo.sizing.PixelBudgetWarning`; None lifts it),
             ``refine="dis"`` or ``refine=None`` (pixel-precise refinement of the flow by OpenCV DIS started
@@ -44,7 +46,7 @@ def load(name_or_path: "str | None" = None, device: str = "cpu", **options) -> C
             ``max_side`` and ``resolution`` set the *network's* working size; a refined model's flow is
             refined and returned at the input size (``model.working_size(h, w)``: the network's,
             ``model.refine_size(h, w)``: the refinement's). When the name's refinement runs, the name's
-            ``refined_options`` (``doduo``: its network size, chosen by the selection rule, docs/training.md)
+            ``refined_options`` (``doduo``: its network size, chosen by the selection rule, docs/training.md, and its precision)
             apply unless given here.
     """
     from .loading import load_model

@@ -45,9 +45,10 @@ def export_model(model: DoduoModel, size: tuple[int, int], path: Union[str, os.P
     if fmt not in ("onnx", "torch"):
         raise ValueError(f"unknown export format {fmt!r}; use 'onnx' or 'torch'")
     net = model.net.cpu().eval()
-    old = getattr(net, "widen_ties", None)
-    if old is not None:
-        net.widen_ties = False
+    # graph settings: no tie widening (a data-dependent size), float32 throughout (bf16 is the eager model's autocast)
+    old = {k: getattr(net, k) for k, v in (("widen_ties", False), ("features_bf16", False)) if hasattr(net, k)}
+    for k in old:
+        setattr(net, k, False)
     try:
         graph = _FlowGraph(net).eval()
         x, y = torch.zeros(1, 3, h, w), torch.zeros(1, 3, h, w)  # two tensors: one object twice would be traced as aliased
@@ -60,7 +61,7 @@ def export_model(model: DoduoModel, size: tuple[int, int], path: Union[str, os.P
                 torch.onnx.export(graph, (x, y), str(path), input_names=["src", "dst"], output_names=["flow", "flow_cells"],
                                   opset_version=17, dynamo=False)
     finally:
-        if old is not None:
-            net.widen_ties = old
+        for k, v in old.items():
+            setattr(net, k, v)
         model.net.to(model.device)
     return path

@@ -20,7 +20,7 @@ from .results import FlowResult, MatchResult, sample_judgement
 from .io import ImageLike, normalize, to_batch
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
-from .precision import emulated_bf16, emulated_bf16_notice
+from .precision import emulated_bf16, emulated_bf16_notice, resolve_bf16
 
 
 class DoduoModel(CorrespondenceModel):
@@ -35,9 +35,12 @@ class DoduoModel(CorrespondenceModel):
             rounded to multiples of 16 (see :class:`doduo.interface.CorrespondenceModel`).
         max_side: downscale inputs whose longer side exceeds this (None = never).
         max_pixels: the pixel budget (see :class:`doduo.interface.CorrespondenceModel`; None = none).
-        bf16: bfloat16 autocast (CPU AMX / CUDA), off by default. ``True`` runs the frozen semantic
-            backbone (most of the FLOPs) in bf16 and the flow network and matching in fp32;
-            ``"all"`` runs everything that autocast covers in bf16 (faster, less exact).
+        bf16: what runs under bfloat16 autocast (:data:`doduo.precision.BF16_MODES`), off (False) by default.
+            ``True`` / ``"prior"``: the frozen semantic prior, the flow network and matching in fp32;
+            ``"features"``: the CNN encoder and the feature transformer, the prior, matching and upsampler in
+            fp32 (a Doduo network only); ``"all"``: everything autocast covers (faster, less exact);
+            ``"auto"``: ``"features"`` where bf16 is native on the device, else fp32 (the refined default's
+            choice, docs/performance.md). :attr:`bf16` is the mode that runs on the current device.
         frame_batch: how many target frames :meth:`match_frames` runs per batch.
     """
 
@@ -59,17 +62,34 @@ class DoduoModel(CorrespondenceModel):
         if not isinstance(frame_batch, int) or frame_batch < 1:
             raise ValueError(f"frame_batch must be a positive integer, got {frame_batch!r}")
         self.name = name
-        if bf16 not in (False, True, "all", "prior"):
-            raise ValueError(f"bf16 must be False, True ('prior') or 'all', got {bf16!r}")
-        self.bf16 = bf16
+        resolve_bf16(bf16, "cpu")  # a bad mode fails before the model moves
+        if bf16 == "features" and not hasattr(net, "features_bf16"):
+            raise ValueError(f"bf16='features' needs a Doduo network (CNN encoder + transformer); {type(net).__name__} "
+                             "has none: use bf16=True or 'all'")
+        self.bf16_request = bf16
         self.frame_batch = frame_batch
         self.to(device)
-        if bf16 and emulated_bf16(self.device):
+        if bf16 not in (False, "auto") and emulated_bf16(self.device):
             warnings.warn(emulated_bf16_notice("bf16") + "; drop bf16 (--bf16) for speed", stacklevel=2)
+
+    def to(self, *args, **kwargs) -> "DoduoModel":
+        """:meth:`CorrespondenceModel.to`, then the bf16 mode resolved for the new device (``"auto"``)."""
+        super().to(*args, **kwargs)
+        mode = resolve_bf16(self.bf16_request, self.device)
+        has_features = hasattr(self.net, "features_bf16")
+        self.bf16 = False if (mode == "features" and not has_features) else mode  # "auto" on a baseline: fp32
+        if has_features:
+            self.net.features_bf16 = self.bf16 == "features"
+        return self
+
+    def describe_sizes(self, h: int, w: int) -> str:
+        """:meth:`CorrespondenceModel.describe_sizes`, with the bf16 mode when one runs (status lines)."""
+        text = super().describe_sizes(h, w)
+        return text if self.bf16 is False else f"{text}; bf16 {self.bf16}"
 
     def _autocast(self, part: str = "all"):
         """bf16 autocast for ``part`` ("prior" or "all") when the mode covers it, else a no-op."""
-        on = self.bf16 == "all" or (self.bf16 in (True, "prior") and part == "prior")
+        on = self.bf16 == "all" or (self.bf16 == "prior" and part == "prior")
         if not on:
             return contextlib.nullcontext()
         return torch.autocast(device_type=self.device.type, dtype=torch.bfloat16)
@@ -78,7 +98,7 @@ class DoduoModel(CorrespondenceModel):
     def _encode(self, x01: torch.Tensor) -> ImageState:
         x = normalize(x01)
         sem = None
-        if self.bf16 in (True, "prior"):
+        if self.bf16 == "prior":
             with self._autocast("prior"):
                 sem = self.net.semantic(x)
             sem = None if sem is None else sem.float()

@@ -101,6 +101,7 @@ def _write_staged(model: CorrespondenceModel, res, a: torch.Tensor, b: torch.Ten
         "size": list(a8.shape[:2]),
         "working_size": list(res.working_size),  # the network's
         "refine_size": None if res.refine_size is None else list(res.refine_size),
+        "bf16": getattr(model, "bf16", False),  # what ran in bfloat16 (doduo.precision.BF16_MODES), False = nothing
         "mean_flow_xy": [float(flow[0].mean()), float(flow[1].mean())],
         "confidence": confidence_summary(res),
         "files": sorted(written + ["summary.json"]),

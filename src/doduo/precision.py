@@ -30,3 +30,38 @@ def emulated_bf16_notice(what: str) -> str:
     """The one-line notice for ``what`` (an option) asking for bf16 on a CPU that emulates it."""
     return (f"{what}: this CPU has no native bfloat16 (AVX512-BF16 or AMX), so bf16 runs several times slower "
             "than float32 here")
+
+
+def native_bf16(device: "str | torch.device") -> bool:
+    """True when bfloat16 matmuls on ``device`` are known to run natively (fast): an x86 CPU with AVX512-BF16 or
+    AMX, or a CUDA device that supports bf16. False elsewhere, including CPUs not known either way (``"auto"``
+    precision then keeps float32)."""
+    dev = torch.device(device)
+    if dev.type == "cuda":
+        return torch.cuda.is_available() and torch.cuda.is_bf16_supported()
+    if dev.type != "cpu" or platform.machine().lower() not in X86:
+        return False
+    return not emulated_bf16(dev) and any(callable(getattr(torch.cpu, n, None)) for n in
+                                          ("_is_avx512_bf16_supported", "_is_amx_tile_supported"))
+
+
+# the ``bf16`` modes of a Doduo model: what runs under bfloat16 autocast (the rest in float32)
+BF16_MODES = {
+    False: "nothing (float32 throughout)",
+    "prior": "the frozen semantic prior (also True)",
+    "features": "the CNN encoder and the feature transformer (the prior, the matching and the upsampler stay float32)",
+    "all": "everything autocast covers",
+    "auto": "'features' where bf16 is native on the device (native_bf16), else nothing",
+}
+
+
+def resolve_bf16(mode: "bool | str", device: "str | torch.device") -> "bool | str":
+    """The bf16 mode that runs on ``device``: ``True`` as ``"prior"``, ``"auto"`` as ``"features"`` or False
+    (:func:`native_bf16`), other modes unchanged; a ValueError names the accepted ones."""
+    if mode is True:
+        return "prior"
+    if mode is not False and mode not in BF16_MODES:
+        raise ValueError(f"bf16 must be one of False, True, {', '.join(repr(m) for m in BF16_MODES if m)}, got {mode!r}")
+    if mode == "auto":
+        return "features" if native_bf16(device) else False
+    return mode

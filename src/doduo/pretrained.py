@@ -26,6 +26,10 @@ DEFAULT_NETWORK_SIZE = {"max_side": GrowingSide(256, 0.25, 512), "prior_stride":
 # selection set"): the target also tried turned every 45 degrees, but only for an image whose plain mean
 # confidence is below 0.2, and a turned answer kept only when its mean confidence is higher by more than 0.05
 DEFAULT_ROTATIONS = {"test_rotations": 8, "rotation_gate": 0.2, "rotation_margin": 0.05}
+# the refined default's precision (docs/performance.md, "bf16 features"): the CNN encoder and the feature transformer
+# in bfloat16 where it is native on the device (AVX512-BF16 / AMX CPUs, CUDA), float32 elsewhere; the prior, the
+# matching, the upsampler and DIS always float32
+DEFAULT_PRECISION = {"bf16": "auto"}
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
@@ -70,7 +74,7 @@ def weights_file(name: str) -> Optional[Path]:
 @register_model("doduo", "Doduo trained by this project (real video + synthetic motion), DINOv2 ViT-S/14 prior, "
                 "its flow refined by OpenCV DIS",
                 weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis",
-                refined_options=DEFAULT_NETWORK_SIZE | DEFAULT_ROTATIONS)
+                refined_options=DEFAULT_NETWORK_SIZE | DEFAULT_PRECISION | DEFAULT_ROTATIONS)
 def build_default(device: str = "cpu", **options) -> DoduoModel:
     """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = DEFAULT_SOURCE.locate()

@@ -134,7 +134,7 @@ class ModelSpec(Spec):
         refine: the refinement :func:`doduo.load` applies by default (:mod:`doduo.refine`), if any.
         refined_options: options that apply when a refinement stage runs, unless the caller sets them:
             the network's own working size (``max_side``, ``prior_stride``: the refinement makes the flow
-            pixel-precise at the output size) and the test-time rotations chosen for the refined model
+            pixel-precise at the output size), its precision (``bf16``) and the test-time rotations chosen for the refined model
             (``test_rotations``, ``rotation_gate``, ``rotation_margin``, which :func:`doduo.load` sets on the model).
     """
 

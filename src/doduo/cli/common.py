@@ -82,6 +82,7 @@ def device(text: str) -> str:
     return text
 
 
+BF16_CHOICES = ("off", "auto", "prior", "features", "all")  # --bf16 MODE (doduo.precision.BF16_MODES; off = False)
 MODEL_HELP = "model name (see `doduo models`) or weights file; default: doduo"
 DODUO_METHOD_HELP = ("the model the method 'doduo' of --methods stands for (a name or weights file); --resolution, "
                      "--bf16 and --max-pixels apply to it, --device to every method; default: doduo")
@@ -99,7 +100,10 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--resolution", type=positive_int, nargs=2, metavar=("H", "W"),
                    help="fixed working resolution of the network (multiples of the model's stride); "
                         "default: from the input size")
-    g.add_argument("--bf16", action="store_true", help="bfloat16 autocast for the semantic prior (faster, less exact)")
+    g.add_argument("--bf16", nargs="?", const="prior", choices=BF16_CHOICES, default=None, metavar="MODE",
+                   help="bfloat16 autocast: prior (the semantic prior; --bf16 alone), features (the CNN encoder and "
+                        "transformer), all, auto (features where the CPU/GPU has native bf16), off (float32 throughout); "
+                        "default: the model's own (auto for doduo refined, off otherwise)")
     g.add_argument("--device", type=device, default="cpu", help="torch device, e.g. cpu or cuda; default cpu")
     g.add_argument("--max-pixels", type=nonnegative_int, default=None,
                    help="pixel budget: downscale inputs whose working size exceeds this many pixels "
@@ -132,8 +136,8 @@ def model_options(args: argparse.Namespace) -> dict:
         opts["resolution"] = tuple(args.resolution)
     if args.max_pixels is not None:
         opts["max_pixels"] = args.max_pixels or None  # 0 = no budget
-    if args.bf16:
-        opts["bf16"] = True
+    if args.bf16 is not None:
+        opts["bf16"] = False if args.bf16 == "off" else args.bf16
     if args.refine is not None:
         opts["refine"] = args.refine  # "none" = no refinement (doduo.refine.make_refiner)
     if getattr(args, "prior_stride", None) is not None:
@@ -160,7 +164,7 @@ def load_model_from_args(args: argparse.Namespace, device: Optional[str] = None,
     try:
         return doduo.load(model_name(args), device=device or args.device, **opts)
     except TypeError as exc:  # a model without a bf16 mode (the baselines) refuses the option
-        if opts.get("bf16") and "bf16" in str(exc):
+        if "bf16" in opts and "bf16" in str(exc):
             raise ValueError(f"model {model_name(args)!r} has no bf16 mode; drop --bf16") from None
         if "prior_stride" in opts and "prior_stride" in str(exc):
             raise ValueError(f"model {model_name(args)!r} is not a Doduo network; drop --prior-stride") from None

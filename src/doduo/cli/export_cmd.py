@@ -11,7 +11,7 @@ DEFAULT_SIZE = (256, 256)  # the graph's (H, W) when --resolution is not given
 def _run(args: argparse.Namespace) -> int:
     from doduo.deploy import export_model
 
-    if args.bf16:
+    if args.bf16 not in (None, "off"):
         raise ValueError("the exported graph runs in float32 (bf16 is an autocast of the eager model); drop --bf16")
     if args.refine not in (None, "none"):
         raise ValueError("the exported graph is the network; the DIS refinement runs in OpenCV on its output; drop --refine")

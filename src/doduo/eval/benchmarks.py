@@ -130,8 +130,10 @@ def data_record(data: dict) -> dict:
 
 def model_label(name: str, options: Mapping[str, object]) -> str:
     """The results key of model ``name`` loaded with ``options``: ``"doduo"``, ``"doduo (bf16)"``,
-    ``"doduo (bf16, 256x320, max_pixels 0)"``, ``"doduo (refine none)"``."""
-    parts = ["bf16"] if options.get("bf16") else []
+    ``"doduo (bf16, 256x320, max_pixels 0)"``, ``"doduo (refine none)"``, ``"doduo (bf16 features)"``,
+    ``"doduo (fp32)"`` (``bf16=False`` given)."""
+    mode = options.get("bf16")
+    parts = [] if "bf16" not in options else ["fp32"] if mode is False else ["bf16"] if mode in (True, "prior") else [f"bf16 {mode}"]
     if "refine" in options:
         parts.append(f"refine {options['refine'] or 'none'}")
     if options.get("resolution"):

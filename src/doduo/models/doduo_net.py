@@ -5,6 +5,7 @@ Parameter names follow the official release (``unimatch.backbone.*``, ``unimatch
 """
 from __future__ import annotations
 
+import contextlib
 from typing import Optional
 
 import torch
@@ -51,6 +52,10 @@ class DoduoNet(nn.Module):
             cell) or 16 (beyond the paper: the prior runs on a grid half as fine, a quarter of the tokens,
             and its tokens are upsampled bilinearly onto the flow grid, see :func:`coarse_prior_tokens`).
             An inference setting: the weights are the same.
+
+    ``features_bf16`` (an inference setting, off by default; ``DoduoModel``'s ``bf16="features"`` turns it on):
+    the CNN encoder and the feature transformer run under bfloat16 autocast and hand float32 features on, so the
+    semantic prior, the matching and the upsampler stay float32.
     """
 
     def __init__(self, prior: Optional[nn.Module] = None, candidate_ratio: float = 0.01, chunk_budget: int = 1 << 24,
@@ -65,6 +70,14 @@ class DoduoNet(nn.Module):
         self.chunk_budget = chunk_budget
         self.widen_ties = True  # exact tie handling; graph export (doduo.deploy) turns it off
         self.prior_stride = check_prior_stride(prior_stride)
+        self.features_bf16 = False
+
+    def _features_precision(self, x: torch.Tensor):
+        """bf16 autocast for the CNN encoder and the transformer when ``features_bf16``, else a no-op (so an outer
+        autocast, e.g. training's ``amp``, still applies)."""
+        if not self.features_bf16:
+            return contextlib.nullcontext()
+        return torch.autocast(device_type=x.device.type, dtype=torch.bfloat16)
 
     def train(self, mode: bool = True) -> "DoduoNet":
         super().train(mode)
@@ -105,14 +118,19 @@ class DoduoNet(nn.Module):
             sem = None  # "no semantic prior": dense matching, whatever tokens a caller passes
         elif sem is None:
             sem = self.semantic(image)
-        return ImageState(feat=self.unimatch.encode(image), sem=sem)
+        with self._features_precision(image):
+            feat = self.unimatch.encode(image)  # [B, C, h, w]
+        return ImageState(feat=feat.float() if self.features_bf16 else feat, sem=sem)
 
     def match_states(self, src: ImageState, dst: ImageState, upsample: bool = True,
                      bidirectional: bool = False) -> "NetOutput | tuple[NetOutput, NetOutput]":
         """Transformer + matching for two encoded batches; with ``bidirectional`` also dst->src."""
         if src.feat.shape != dst.feat.shape:
             raise ValueError(f"source {tuple(src.feat.shape)} and target {tuple(dst.feat.shape)} feature shapes differ")
-        f0, f1 = self.unimatch.transformer(src.feat, dst.feat)  # [B, C, h, w] each
+        with self._features_precision(src.feat):
+            f0, f1 = self.unimatch.transformer(src.feat, dst.feat)  # [B, C, h, w] each
+        if self.features_bf16:
+            f0, f1 = f0.float(), f1.float()
         fwd = self.match_features(f0, f1, src.sem, dst.sem, upsample)
         if not bidirectional:
             return fwd
