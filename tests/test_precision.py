@@ -11,11 +11,16 @@ from doduo import precision
 from doduo.train.trainer import resolve_amp
 
 
+def x86_cpu(monkeypatch, avx512_bf16: bool) -> None:
+    """Pretend to be an x86 CPU without AMX, with or without AVX512-BF16."""
+    monkeypatch.setattr(platform, "machine", lambda: "x86_64")
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16, raising=False)
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False, raising=False)
+
+
 @pytest.fixture
 def cpu_without_bf16(monkeypatch):
-    monkeypatch.setattr(platform, "machine", lambda: "x86_64")
-    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: False, raising=False)
-    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False, raising=False)
+    x86_cpu(monkeypatch, False)
 
 
 def test_emulated_bf16_is_an_x86_cpu_without_avx512_bf16_or_amx(cpu_without_bf16, monkeypatch):
@@ -68,9 +73,7 @@ def test_prior_bf16_runs_in_float32_where_bf16_is_emulated(cpu_without_bf16, tmp
 
 @pytest.fixture
 def cpu_with_bf16(monkeypatch):
-    monkeypatch.setattr(platform, "machine", lambda: "x86_64")
-    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True, raising=False)
-    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False, raising=False)
+    x86_cpu(monkeypatch, True)
 
 
 def test_auto_runs_the_features_in_bf16_only_where_bf16_is_native(cpu_without_bf16, monkeypatch):

@@ -36,9 +36,9 @@ class DoduoModel(CorrespondenceModel):
         max_side: downscale inputs whose longer side exceeds this (None = never).
         max_pixels: the pixel budget (see :class:`doduo.interface.CorrespondenceModel`; None = none).
         bf16: what runs under bfloat16 autocast (:data:`doduo.precision.BF16_MODES`), off (False) by default.
-            ``True`` / ``"prior"``: the frozen semantic prior, the flow network and matching in fp32;
-            ``"features"``: the CNN encoder and the feature transformer, the prior, matching and upsampler in
-            fp32 (a Doduo network only); ``"all"``: everything autocast covers (faster, less exact);
+            ``True`` / ``"prior"``: the frozen semantic prior in bf16, the flow network and matching in fp32;
+            ``"features"``: the CNN encoder and the feature transformer in bf16, the prior, matching and
+            upsampler in fp32 (a Doduo network only); ``"all"``: everything autocast covers (faster, less exact);
             ``"auto"``: ``"features"`` where bf16 is native on the device, else fp32 (the refined default's
             choice, docs/performance.md). :attr:`bf16` is the mode that runs on the current device.
         frame_batch: how many target frames :meth:`match_frames` runs per batch.
