@@ -165,10 +165,13 @@ def test_bench_large_and_refine_run():
 
 
 def test_bf16_features_runs(tmp_path):
-    run("benchmarks/performance/bf16_features.py", "--quick", "--modes", "features", "--threads", "1",
+    from doduo.precision import native_bf16
+
+    mode = "features" if native_bf16("cpu") else "off"  # the default's own mode here (emulated bf16 is slow)
+    run("benchmarks/performance/bf16_features.py", "--quick", "--modes", mode, "--threads", "1",
         "--json", str(tmp_path / "r.json"))
     r = json.loads((tmp_path / "r.json").read_text())
-    f = r["modes"]["features"]
+    f = r["modes"][mode]
     assert r["quick"] and set(f) >= {"castle", "motorcycle", "stress", "rotation", "selection", "small_objects"}
     assert 0 < f["selection"]["score"] < 20 and f["motorcycle"]["epe"] < 8 and f["castle"]["delta_avg"] > 0.3
 
