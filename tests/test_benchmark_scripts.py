@@ -176,6 +176,16 @@ def test_bf16_features_runs(tmp_path):
     assert 0 < f["selection"]["score"] < 20 and f["motorcycle"]["epe"] < 8 and f["castle"]["delta_avg"] > 0.3
 
 
+def test_bf16_features_compares_tracks(tmp_path):
+    video = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
+    if not video.is_file():
+        pytest.skip("opencv-doc's vtest.avi not installed (scripts/setup.sh installs it)")
+    run("benchmarks/performance/bf16_features.py", "--tracks", str(video), "--modes", "off", "--threads", "1",
+        "--json", str(tmp_path / "r.json"))
+    t = json.loads((tmp_path / "r.json").read_text())["tracks"]["off"]
+    assert t == {"beyond_1px": 0.0, "max_px": 0.0, "same_visibility": 1.0, "points": 2400}  # against itself
+
+
 def test_int8_check_runs():
     out = run("benchmarks/performance/int8_check.py", "--threads", "1", "--rounds", "1", "--size", "64", "96")
     assert "float32" in out.stdout and "int8" in out.stdout and "candidate sets:" in out.stdout

@@ -4,6 +4,10 @@
 docs/performance.md ("bf16 features"). Usage:
 
     python benchmarks/performance/bf16_features.py [--json OUT.json] [--threads 2] [--modes off features] [--quick]
+    python benchmarks/performance/bf16_features.py --tracks VIDEO [--json OUT.json]   # how far tracks move instead
+
+``--tracks``: the default's tracks of a 10 x 10 grid through 24 frames of VIDEO in each mode, against the first
+mode's: the share of points more than 1 px away, the largest distance, the share with the same visibility call.
 """
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ import platform
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 import doduo
@@ -30,14 +35,39 @@ def headline(r: dict) -> str:
             f"{100 * s['nonrigid']['delta_avg']:.2f}, rotation delta_avg {100 * r['rotation']['delta_avg']:.2f}")
 
 
+def track_differences(video: str, modes: list[str]) -> dict:
+    """Tracks of a 10 x 10 grid through 24 frames of ``video`` in each mode, compared with the first mode's."""
+    from doduo.track import grid_points, track_video, video_info
+
+    info = video_info(video)
+    points = grid_points(info["height"], info["width"], 10)
+    runs = {m: track_video(doduo.load(bf16=False if m == "off" else m), video, 0, points, max_frames=24, progress=False)
+            for m in modes}
+    ref = runs[modes[0]]
+    out = {}
+    for m, r in runs.items():
+        d = np.linalg.norm(r.tracks - ref.tracks, axis=-1)  # [N, T] px
+        out[m] = {"beyond_1px": float((d > 1).mean()), "max_px": float(d.max()),
+                  "same_visibility": float((r.visible == ref.visible).mean()), "points": int(d.size)}
+        print(f"{m} against {modes[0]}: {100 * out[m]['beyond_1px']:.1f} % of {d.size} track points > 1 px apart, "
+              f"largest {out[m]['max_px']:.1f} px; same visibility call {100 * out[m]['same_visibility']:.1f} %", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--modes", nargs="+", default=["off", "features"], choices=["off", "features", "prior", "all"])
     ap.add_argument("--quick", action="store_true", help="tiny sets (a smoke run; figures not comparable)")
+    ap.add_argument("--tracks", metavar="VIDEO", help="compare tracks through VIDEO instead of the benchmarks")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
+    if args.tracks:
+        out = {"native_bf16": native_bf16("cpu"), "video": args.tracks, "tracks": track_differences(args.tracks, args.modes)}
+        if args.json:
+            Path(args.json).write_text(json.dumps(out, indent=1))
+        return
     print(f"{platform.processor() or platform.machine()}, native bf16: {native_bf16('cpu')}, {args.threads} threads, "
           f"torch {torch.__version__}", flush=True)
     settings = dict(QUICK if args.quick else FULL, quick=args.quick, benchmarks=list(BENCHMARKS))

@@ -9,6 +9,9 @@ PATH=.venv/bin:$PATH
 uptime | tee "$D/uptime.log"
 # the selection set, small objects, Castle, Motorcycle, relit stress, rotation and zoom: both in one process
 python benchmarks/performance/bf16_features.py --json "$D/accuracy.json" > "$D/accuracy.log" 2>&1
+# how far the default's tracks of vtest.avi move (added after the first run of this file; run alone for tracks.*)
+python benchmarks/performance/bf16_features.py --tracks /usr/share/doc/opencv-doc/examples/data/vtest.avi \
+    --json "$D/tracks.json" > "$D/tracks.log" 2>&1
 for mode in off features; do
   # manipulation: the benchmark's episodes (seeds 0-9) and the peg's 30 further ones (seeds 10-39)
   OMP_NUM_THREADS=1 doduo eval manipulation --task all --episodes 10 --methods doduo --bf16 $mode --threads 1 --quiet \
