@@ -31,3 +31,21 @@ def test_refinement_guard_keeps_the_flow_the_refinement_spoils():
     assert mod.patch_error(src, dst, np.zeros_like(exact), 9, False)[inner].mean() > 10.0
     guard = mod.Guarded(base=lambda s, d, f: np.zeros_like(f))  # a "refinement" that spoils everything
     np.testing.assert_array_equal(guard(src, dst, exact)[inner], exact[inner])
+
+
+def test_two_scales_takes_the_finer_pass_only_where_its_patches_are_better(monkeypatch):
+    """Where the shipped pass spoils the exact flow and the finer pass keeps it, the finer pass's flow is taken;
+    where the finer pass is the wrong one, the shipped pass's is kept."""
+    mod = script_module("benchmarks/refinement/small_objects.py", "refinement_small_objects")
+    rng = np.random.default_rng(0)
+    img = cv2.GaussianBlur(rng.integers(0, 255, (64, 96)).astype(np.uint8), (3, 3), 0)
+    src, dst = img[:, 8:72].copy(), img[:, 16:80].copy()  # the content moves by -8 px in x
+    exact = np.zeros((64, 64, 2), np.float32)
+    exact[..., 0] = -8.0
+    shipped, finer = exact.copy(), exact.copy()
+    shipped[:32] = 0.0  # the shipped pass pulls the top half to zero motion
+    finer[32:, :, 0] = -2.0  # the finer pass gets the bottom half wrong
+    monkeypatch.setattr(mod, "CoarsestScale", lambda level, base: (lambda s, d, f: finer))
+    out = mod.TwoScales(base=lambda s, d, f: shipped)(src, dst, exact)
+    np.testing.assert_array_equal(out[8:24, 16:-8], exact[8:24, 16:-8])  # the finer pass's, right there
+    np.testing.assert_array_equal(out[40:56, 16:-8], exact[40:56, 16:-8])  # the shipped pass's, right there

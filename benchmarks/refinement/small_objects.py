@@ -1,6 +1,7 @@
 """Can the refinement keep a small object's large displacement? The shipped default with variants of its DIS stage,
 on the small-object set and the selection set (held-out photos only; docs/training.md, "Distillation with small
-objects"). The variants replace the DIS stage, or guard it with the network's own peak matching probability.
+objects"). The variants replace the DIS stage, guard it with the network's own peak matching probability, or
+add a second DIS pass from a finer coarsest scale (``--only "two scales"``).
 Measured after both distillation runs lost small objects as shipped while their networks alone gained;
 for information, nothing here is shipped. Usage:
 
@@ -75,6 +76,28 @@ class Guarded:
         return out
 
 
+@dataclass(frozen=True)
+class TwoScales:
+    """The shipped DIS stage and DIS from the finer coarsest scale ``level``, both started from the network's flow;
+    per pixel the finer one where the two differ by more than ``dist`` px and its k x k patch error is lower by
+    more than ``margin`` grey levels (two pixel-precise hypotheses compared, not the network's coarse flow)."""
+
+    level: int = 1
+    k: int = 9
+    margin: float = 2.0
+    dist: float = 3.0
+    zero_mean: bool = True
+    base: DISRefiner = DISRefiner()
+
+    def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
+        coarse, fine = self.base(src, dst, flow), CoarsestScale(self.level, self.base)(src, dst, flow)
+        better = patch_error(src, dst, fine, self.k, self.zero_mean) + self.margin < patch_error(src, dst, coarse, self.k, self.zero_mean)
+        take = better & (np.linalg.norm(fine - coarse, axis=-1) > self.dist)
+        out = coarse.copy()
+        out[take] = fine[take]
+        return out
+
+
 def peak_guard(model, min_peak: float, dist: float = 8.0, margin: Optional[float] = None) -> None:
     """Give ``model``'s stage the network's own cue: keep the network's flow at pixels where DIS moved it more than
     ``dist`` px and the network's peak matching probability (its 1/8 cell's) exceeds ``min_peak``; with ``margin``,
@@ -113,6 +136,11 @@ VARIANTS: dict[str, Optional[Callable]] = {
     "peak guard: peak > 0.5, moved > 16 px": lambda m: peak_guard(m, 0.5, dist=16.0),
     "peak guard: peak > 0.5, moved > 8 px, zero-mean patches better": lambda m: peak_guard(m, 0.5, margin=0.0),
     "peak guard: peak > 0.7, moved > 8 px, zero-mean patches better by 2": lambda m: peak_guard(m, 0.7, margin=2.0),
+    "two scales: coarsest 1 where its zero-mean 9x9 patches are better by 2": refiner(TwoScales()),
+    "two scales: coarsest 1 where its zero-mean 9x9 patches are better by 5": refiner(TwoScales(margin=5.0)),
+    "two scales: coarsest 1 where its 9x9 patches are better by 2": refiner(TwoScales(zero_mean=False)),
+    "two scales: coarsest 2 where its zero-mean 9x9 patches are better by 2": refiner(TwoScales(level=2)),
+    "two scales: coarsest 1 where its zero-mean 15x15 patches are better by 2": refiner(TwoScales(k=15)),
 }
 
 
