@@ -56,6 +56,17 @@ def patch_error(src: np.ndarray, dst: np.ndarray, flow: np.ndarray, k: int, zero
     return err
 
 
+def prefer(src: np.ndarray, dst: np.ndarray, default: np.ndarray, other: np.ndarray, k: int, zero_mean: bool,
+           margin: float, dist: float) -> np.ndarray:
+    """Flow ``default`` [H, W, 2], with ``other`` [H, W, 2] at the pixels where the two differ by more than ``dist``
+    px and ``other``'s k x k patch error (:func:`patch_error`) is lower by more than ``margin`` grey levels."""
+    better = patch_error(src, dst, other, k, zero_mean) + margin < patch_error(src, dst, default, k, zero_mean)
+    take = better & (np.linalg.norm(other - default, axis=-1) > dist)  # [H, W]
+    out = default.copy()
+    out[take] = other[take]
+    return out
+
+
 @dataclass(frozen=True)
 class Guarded:
     """The shipped DIS stage, with the network's flow kept at pixels where the refinement moved it more than ``dist``
@@ -68,12 +79,7 @@ class Guarded:
     base: DISRefiner = DISRefiner()
 
     def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
-        ref = self.base(src, dst, flow)
-        worse = patch_error(src, dst, flow, self.k, self.zero_mean) + self.margin < patch_error(src, dst, ref, self.k, self.zero_mean)
-        keep = worse & (np.linalg.norm(ref - flow, axis=-1) > self.dist)
-        out = ref.copy()
-        out[keep] = flow[keep]
-        return out
+        return prefer(src, dst, self.base(src, dst, flow), flow, self.k, self.zero_mean, self.margin, self.dist)
 
 
 @dataclass(frozen=True)
@@ -91,11 +97,7 @@ class TwoScales:
 
     def __call__(self, src: np.ndarray, dst: np.ndarray, flow: np.ndarray) -> np.ndarray:
         coarse, fine = self.base(src, dst, flow), CoarsestScale(self.level, self.base)(src, dst, flow)
-        better = patch_error(src, dst, fine, self.k, self.zero_mean) + self.margin < patch_error(src, dst, coarse, self.k, self.zero_mean)
-        take = better & (np.linalg.norm(fine - coarse, axis=-1) > self.dist)
-        out = coarse.copy()
-        out[take] = fine[take]
-        return out
+        return prefer(src, dst, coarse, fine, self.k, self.zero_mean, self.margin, self.dist)
 
 
 def peak_guard(model, min_peak: float, dist: float = 8.0, margin: Optional[float] = None) -> None:
