@@ -15,15 +15,20 @@ import torch
 X86 = ("x86_64", "amd64", "i386", "i686")
 
 
+def _x86_bf16_support(dev: torch.device) -> "list[bool]":
+    """On an x86 CPU, what torch reports of AVX512-BF16 and AMX (the checks this torch has; [] when it has none);
+    [] for other devices and architectures (nothing known)."""
+    if dev.type != "cpu" or platform.machine().lower() not in X86:
+        return []
+    checks = [getattr(torch.cpu, name, None) for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")]
+    return [bool(c()) for c in checks if callable(c)]
+
+
 def emulated_bf16(device: "str | torch.device") -> bool:
     """True when bfloat16 matmuls on ``device`` are known to be emulated (slow): an x86 CPU without
     AVX512-BF16 and AMX. False for CUDA, other architectures and other devices (not known to be slow)."""
-    dev = torch.device(device)
-    if dev.type != "cpu" or platform.machine().lower() not in X86:
-        return False
-    checks = [getattr(torch.cpu, name, None) for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")]
-    known = [c for c in checks if callable(c)]
-    return bool(known) and not any(bool(c()) for c in known)
+    support = _x86_bf16_support(torch.device(device))
+    return bool(support) and not any(support)
 
 
 def emulated_bf16_notice(what: str) -> str:
@@ -39,10 +44,7 @@ def native_bf16(device: "str | torch.device") -> bool:
     dev = torch.device(device)
     if dev.type == "cuda":
         return torch.cuda.is_available() and torch.cuda.is_bf16_supported()
-    if dev.type != "cpu" or platform.machine().lower() not in X86:
-        return False
-    return not emulated_bf16(dev) and any(callable(getattr(torch.cpu, n, None)) for n in
-                                          ("_is_avx512_bf16_supported", "_is_amx_tile_supported"))
+    return any(_x86_bf16_support(dev))
 
 
 # the ``bf16`` modes of a Doduo model: what runs under bfloat16 autocast (the rest in float32)
