@@ -45,8 +45,8 @@ def export_model(model: DoduoModel, size: tuple[int, int], path: Union[str, os.P
     if fmt not in ("onnx", "torch"):
         raise ValueError(f"unknown export format {fmt!r}; use 'onnx' or 'torch'")
     net = model.net.cpu().eval()
-    # graph settings: no tie widening (a data-dependent size), float32 throughout (bf16 is the eager model's autocast)
-    old = {k: getattr(net, k) for k, v in (("widen_ties", False), ("features_bf16", False)) if hasattr(net, k)}
+    # off for the graph: tie widening (a data-dependent size), bf16 features (an autocast of the eager model)
+    old = {k: getattr(net, k) for k in ("widen_ties", "features_bf16") if hasattr(net, k)}
     for k in old:
         setattr(net, k, False)
     try:

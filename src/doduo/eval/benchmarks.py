@@ -132,8 +132,10 @@ def model_label(name: str, options: Mapping[str, object]) -> str:
     """The results key of model ``name`` loaded with ``options``: ``"doduo"``, ``"doduo (bf16)"``,
     ``"doduo (bf16, 256x320, max_pixels 0)"``, ``"doduo (refine none)"``, ``"doduo (bf16 features)"``,
     ``"doduo (fp32)"`` (``bf16=False`` given)."""
-    mode = options.get("bf16")
-    parts = [] if "bf16" not in options else ["fp32"] if mode is False else ["bf16"] if mode in (True, "prior") else [f"bf16 {mode}"]
+    parts = []
+    if "bf16" in options:
+        mode = options["bf16"]
+        parts.append("fp32" if mode is False else "bf16" if mode in (True, "prior") else f"bf16 {mode}")
     if "refine" in options:
         parts.append(f"refine {options['refine'] or 'none'}")
     if options.get("resolution"):
