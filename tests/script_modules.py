@@ -10,6 +10,8 @@ from pathlib import Path
 from types import ModuleType
 
 ROOT = Path(__file__).resolve().parents[1]
+OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")  # opencv-doc's samples (scripts/setup.sh installs them)
+VTEST = OPENCV_DATA / "vtest.avi"
 
 
 def run(script: str, *args: str, timeout: int = 600) -> subprocess.CompletedProcess:

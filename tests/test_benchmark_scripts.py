@@ -10,10 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from script_modules import ROOT, run, script_module
+from script_modules import OPENCV_DATA, ROOT, VTEST, run, script_module
 
-OPENCV_DATA = Path("/usr/share/doc/opencv-doc/examples/data")
-VTEST = OPENCV_DATA / "vtest.avi"
 ALOE = OPENCV_DATA / "aloeL.jpg"
 BUNDLED = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
 
@@ -44,7 +42,7 @@ RUN = {
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
-    "benchmarks/performance/bf16_features.py": "test_bf16_features_runs",
+    "benchmarks/performance/bf16_features.py": "test_bf16_features_runs (tests/test_bf16_features_script.py)",
     "benchmarks/training/default_distill_long/teacher_labels.py": "test_teacher_labels_runs",
 }
 # scripts not run here, and why
@@ -162,28 +160,6 @@ def test_bench_large_and_refine_run():
     assert r["size"] == "64x64" and not r["bf16"] and r["seconds"] > 0 and r["peak_rss_mb"] > 100
     out = run("benchmarks/performance/bench_refine.py", "--sizes", "64x64", "--repeat", "1")
     assert "64x64: network " in out.stdout and "DIS refinement" in out.stdout
-
-
-def test_bf16_features_runs(tmp_path):
-    from doduo.precision import native_bf16
-
-    mode = "features" if native_bf16("cpu") else "off"  # the default's own mode here (emulated bf16 is slow)
-    run("benchmarks/performance/bf16_features.py", "--quick", "--modes", mode, "--threads", "1",
-        "--json", str(tmp_path / "r.json"))
-    r = json.loads((tmp_path / "r.json").read_text())
-    f = r["modes"][mode]
-    assert r["quick"] and set(f) >= {"castle", "motorcycle", "stress", "rotation", "selection", "small_objects"}
-    assert 0 < f["selection"]["score"] < 20 and f["motorcycle"]["epe"] < 8 and f["castle"]["delta_avg"] > 0.3
-
-
-def test_bf16_features_compares_tracks(tmp_path):
-    video = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
-    if not video.is_file():
-        pytest.skip("opencv-doc's vtest.avi not installed (scripts/setup.sh installs it)")
-    run("benchmarks/performance/bf16_features.py", "--tracks", str(video), "--modes", "off", "--threads", "1",
-        "--json", str(tmp_path / "r.json"))
-    t = json.loads((tmp_path / "r.json").read_text())["tracks"]["off"]
-    assert t == {"beyond_1px": 0.0, "max_px": 0.0, "same_visibility": 1.0, "points": 2400}  # against itself
 
 
 def test_int8_check_runs():

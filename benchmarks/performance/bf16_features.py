@@ -35,13 +35,18 @@ def headline(r: dict) -> str:
             f"{100 * s['nonrigid']['delta_avg']:.2f}, rotation delta_avg {100 * r['rotation']['delta_avg']:.2f}")
 
 
+def default_in(mode: str):
+    """The refined default with bf16 mode ``mode`` ("off" = float32 throughout, as ``--bf16 off``)."""
+    return doduo.load(bf16=False if mode == "off" else mode)
+
+
 def track_differences(video: str, modes: list[str]) -> dict:
     """Tracks of a 10 x 10 grid through 24 frames of ``video`` in each mode, compared with the first mode's."""
     from doduo.track import grid_points, track_video, video_info
 
     info = video_info(video)
     points = grid_points(info["height"], info["width"], 10)
-    runs = {m: track_video(doduo.load(bf16=False if m == "off" else m), video, 0, points, max_frames=24, progress=False)
+    runs = {m: track_video(default_in(m), video, 0, points, max_frames=24, progress=False)
             for m in modes}
     ref = runs[modes[0]]
     out = {}
@@ -76,7 +81,7 @@ def main() -> None:
     small = small_object_pairs(n=2) if args.quick else small_object_pairs()
     out = {"native_bf16": native_bf16("cpu"), "threads": args.threads, "quick": args.quick, "modes": {}}
     for mode in args.modes:
-        model = doduo.load(bf16=False if mode == "off" else mode)
+        model = default_in(mode)
         start = time.perf_counter()
         r = evaluate_model(model, data, settings)
         r["selection"], r["small_objects"] = selection_scores(model, sel), small_object_scores(model, small)
