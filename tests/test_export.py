@@ -51,3 +51,24 @@ def test_export_of_a_bf16_features_model_is_float32_and_restores_the_setting(tmp
         model.net.features_bf16 = False
         ref = model.net(a, b).flow  # the float32 network
     torch.testing.assert_close(flow, ref, atol=1e-5, rtol=0)
+
+
+def test_torch_export_of_a_network_with_the_updater(tmp_path):
+    """The learned local update (grid_sample windows of the correlation pyramid) exports and matches the eager flow."""
+    from doduo.model import DoduoModel
+    from doduo.models.doduo_net import DoduoNet
+
+    torch.manual_seed(0)
+    net = DoduoNet(None, updater="local")
+    with torch.no_grad():
+        net.updater.head[-1].weight.normal_(0, 0.01)  # not the identity, so the updater's output is checked
+    model = DoduoModel(net)
+    path = export_model(model, (64, 80), tmp_path / "updated.pt2", fmt="torch")
+    a, b = torch.randn(1, 3, 64, 80), torch.randn(1, 3, 64, 80)
+    with torch.no_grad():
+        out = net(a, b)
+        flow, flow_cells = torch.export.load(str(path)).module()(a, b)
+    raw = out.matching.flow.transpose(1, 2).reshape(1, 2, 8, 10)  # [1, 2, h, w] the soft-argmax before the update
+    assert float((out.flow_cells - raw).abs().max()) > 1e-3
+    torch.testing.assert_close(flow_cells, out.flow_cells, atol=1e-5, rtol=0)
+    torch.testing.assert_close(flow, out.flow, atol=1e-4, rtol=0)

@@ -57,7 +57,7 @@ def test_files_of_the_previous_writer_still_read(tmp_path):
               "init": "src/doduo/weights/doduo_dinov2s14.safetensors", "train_resolution": [192, 256]}
     save_file(sd, tmp_path / "old.safetensors", metadata={"doduo_config": json.dumps(config)})
     _, meta = read_weights(tmp_path / "old.safetensors")
-    assert meta.to_dict() == config and meta.extra == {}
+    assert meta.to_dict() == {**config, "updater": "none"} and meta.extra == {}  # the updater came later: inferred
     assert doduo.load(str(tmp_path / "old.safetensors")).net.upsampler is not None
 
 
@@ -72,7 +72,8 @@ def test_bundled_file_reads_with_its_recorded_fields():
     sd, meta = read_weights(bundled_weights())
     side = json.loads(bundled_weights().with_suffix(".json").read_text())
     recorded = {k: v for k, v in side.items() if k != "train_config"}
-    assert meta.to_dict() == {**recorded, "upsampler": meta.upsampler}  # older files do not record the upsampler
+    # older files do not record the upsampler or the updater: both are inferred from the tensors
+    assert meta.to_dict() == {**recorded, "upsampler": meta.upsampler, "updater": meta.updater}
     assert meta.upsampler == side.get("upsampler", "bilinear") and meta.prior == "dinov2_vits14"
     assert meta.trained_steps_total >= meta.trained_steps > 0 and not any(k.startswith("dino.") for k in sd)
 

@@ -17,7 +17,7 @@ from .encoder import CNNEncoder
 from .matching import check_ratio, match_candidates
 from .network import STRIDE, ImageState, NetOutput
 from .position import add_window_position
-from .refiner import LocalRefiner, check_refiner
+from .updater import LocalUpdater, check_updater
 from .transformer import FeatureTransformer
 from .upsampler import ConvexUpsampler, check_upsampler
 
@@ -49,8 +49,8 @@ class DoduoNet(nn.Module):
         chunk_budget: max elements per [rows, h*w] matching chunk (bounds memory).
         upsampler: ``"bilinear"`` (the paper's and the authors' network) or ``"convex"`` (a learned
             convex upsampler of the 1/8 flow, :mod:`doduo.models.upsampler`, parameters ``upsampler.*``).
-        refiner: ``"none"`` (the paper's and the authors' network) or ``"local"`` (a learned iterative local
-            refinement of the 1/8 flow, :mod:`doduo.models.refiner`, parameters ``refiner.*``; it runs before
+        updater: ``"none"`` (the paper's and the authors' network) or ``"local"`` (a learned iterative local
+            update of the 1/8 flow, :mod:`doduo.models.updater`, parameters ``updater.*``; it runs before
             the upsampler).
         prior_stride: input pixels per token of the semantic prior: 8 (the paper's: one token per flow
             cell) or 16 (beyond the paper: the prior runs on a grid half as fine, a quarter of the tokens,
@@ -63,14 +63,14 @@ class DoduoNet(nn.Module):
     """
 
     def __init__(self, prior: Optional[nn.Module] = None, candidate_ratio: float = 0.01, chunk_budget: int = 1 << 24,
-                 upsampler: str = "bilinear", prior_stride: int = STRIDE, refiner: str = "none"):
+                 upsampler: str = "bilinear", prior_stride: int = STRIDE, updater: str = "none"):
         super().__init__()
         self.unimatch = FeatureNet()
         self.dino = prior
         if prior is not None:
             prior.requires_grad_(False)
         self.upsampler = ConvexUpsampler() if check_upsampler(upsampler) == "convex" else None
-        self.refiner = LocalRefiner() if check_refiner(refiner) == "local" else None
+        self.updater = LocalUpdater() if check_updater(updater) == "local" else None
         self.candidate_ratio = check_ratio(candidate_ratio)
         self.chunk_budget = chunk_budget
         self.widen_ties = True  # exact tie handling; graph export (doduo.deploy) turns it off
@@ -110,11 +110,11 @@ class DoduoNet(nn.Module):
                        sem_dst: Optional[torch.Tensor], upsample: bool = True) -> NetOutput:
         """Cost volume, candidate mask and soft-argmax from transformer features [B, C, h, w]."""
         learned = upsample and self.upsampler is not None
-        refined = self.refiner is not None
+        updated = self.updater is not None
         out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
-                                 upsample and not learned and not refined, widen_ties=self.widen_ties)
-        if refined:
-            out.flow_cells = self.refiner(f_src, f_dst, out.flow_cells)  # [B, 2, h, w] cells
+                                 upsample and not learned and not updated, widen_ties=self.widen_ties)
+        if updated:
+            out.flow_cells = self.updater(f_src, f_dst, out.flow_cells)  # [B, 2, h, w] cells
             if upsample and not learned:
                 out.flow = upsample_flow(out.flow_cells, STRIDE)
         if learned:

@@ -78,8 +78,8 @@ class ModelConfig:
     candidate_ratio: float = 0.01
     init: Optional[str] = None  # optional .safetensors / checkpoint to start from
     upsampler: str = "bilinear"  # bilinear (the paper's network) | convex (learned, beyond the paper; doduo.models.upsampler)
-    refiner: str = "none"  # none (the paper's network) | local (learned local refinement, beyond the paper; doduo.models.refiner)
-    train_only: list[str] = field(default_factory=list)  # name prefixes of the trained tensors, e.g. [refiner.]; empty: all
+    updater: str = "none"  # none (the paper's network) | local (learned local update, beyond the paper; doduo.models.updater)
+    train_only: list[str] = field(default_factory=list)  # name prefixes of the trained tensors, e.g. [updater.]; empty: all
     prior_bf16: bool = False  # run the frozen prior under bf16 autocast when its tokens are not cached (~3x faster on CPU)
 
 
@@ -247,9 +247,9 @@ def validate(cfg: TrainConfig) -> TrainConfig:
     from ..models.upsampler import check_upsampler
 
     check_upsampler(cfg.model.upsampler)
-    from ..models.refiner import check_refiner
+    from ..models.updater import check_updater
 
-    check_refiner(cfg.model.refiner)
+    check_updater(cfg.model.updater)
     if not 0.0 <= cfg.synthetic.ratio <= 1.0:
         raise ValueError(f"synthetic.ratio must be in [0, 1], got {cfg.synthetic.ratio}")
     syn = cfg.synthetic

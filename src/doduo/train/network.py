@@ -15,10 +15,10 @@ from .config import TrainConfig
 
 
 def config_meta(cfg: TrainConfig) -> WeightsMeta:
-    """The architecture metadata of ``cfg.model`` (prior, candidate ratio, upsampler, refiner) and its training crop,
+    """The architecture metadata of ``cfg.model`` (prior, candidate ratio, upsampler, updater) and its training crop,
     as its released weights state them (:func:`doduo.train.release.trained_weights_meta` adds the steps)."""
     return WeightsMeta(prior=cfg.model.backbone if cfg.model.semantic_prior else None,
-                       candidate_ratio=cfg.model.candidate_ratio, upsampler=cfg.model.upsampler, refiner=cfg.model.refiner,
+                       candidate_ratio=cfg.model.candidate_ratio, upsampler=cfg.model.upsampler, updater=cfg.model.updater,
                        init=cfg.model.init,
                        train_resolution=tuple(cfg.data.crop_size))
 
@@ -31,14 +31,14 @@ def build_network(cfg: TrainConfig, backbone: Optional[nn.Module] = None) -> tup
     backbone = backbone if backbone is not None else build_backbone(cfg.model.backbone)
     net = network_for(config_meta(cfg), backbone if cfg.model.semantic_prior else None, source="the training config")
     if cfg.model.init:
-        from ..models.refiner import REFINER_PREFIX
+        from ..models.updater import UPDATER_PREFIX
         from ..models.upsampler import UPSAMPLER_PREFIX
         from ..weights import PRIOR_PREFIX, load_into, read_weights
 
         sd, _ = read_weights(cfg.model.init)  # the frozen prior comes from its own weights, not from init
-        # a learned upsampler or refiner added to weights trained without one starts as bilinear / the identity
+        # a learned upsampler or updater added to weights trained without one starts as bilinear / the identity
         load_into(net, {k: v for k, v in sd.items() if not k.startswith(PRIOR_PREFIX)}, cfg.model.init,
-                  optional=(PRIOR_PREFIX, UPSAMPLER_PREFIX, REFINER_PREFIX))
+                  optional=(PRIOR_PREFIX, UPSAMPLER_PREFIX, UPDATER_PREFIX))
     if cfg.model.train_only:
         train_only(net, cfg.model.train_only)
     return net, backbone

@@ -15,7 +15,7 @@ import torch
 
 from ..models.matching import check_ratio
 from ..models.network import STRIDE
-from ..models.refiner import REFINER_PREFIX, check_refiner
+from ..models.updater import UPDATER_PREFIX, check_updater
 from ..models.upsampler import UPSAMPLER_PREFIX, check_upsampler
 
 FORMAT = "doduo-net/1"  # the schema version this doduo writes
@@ -41,7 +41,7 @@ class WeightsMeta:
             None = no prior.
         candidate_ratio: share of target cells kept as candidates per source cell, in (0, 1].
         upsampler: ``"bilinear"`` or ``"convex"`` (learned, tensors under ``upsampler.``).
-        refiner: ``"none"`` or ``"local"`` (learned local refinement of the 1/8 flow, tensors under ``refiner.``).
+        updater: ``"none"`` or ``"local"`` (learned local update of the 1/8 flow, tensors under ``updater.``).
         stride: input pixels per flow-grid cell.
         input_multiple: the network's H and W must be multiples of this.
         trained_steps: optimizer steps of the run that wrote the file (None: not recorded).
@@ -55,7 +55,7 @@ class WeightsMeta:
     prior: Optional[str] = "dinov2_vits14"
     candidate_ratio: Optional[float] = 0.01
     upsampler: str = "bilinear"
-    refiner: str = "none"
+    updater: str = "none"
     stride: int = STRIDE
     input_multiple: int = INPUT_MULTIPLE
     trained_steps: Optional[int] = None
@@ -75,7 +75,7 @@ class WeightsMeta:
         try:
             set_(self, "candidate_ratio", check_ratio(self.candidate_ratio, allow_none=True))
             check_upsampler(self.upsampler)
-            check_refiner(self.refiner)
+            check_updater(self.updater)
         except (TypeError, ValueError) as exc:
             raise WeightsError(str(exc)) from None
         for name in ("stride", "input_multiple"):
@@ -112,7 +112,7 @@ class WeightsMeta:
 
     @classmethod
     def from_dict(cls, config: Mapping[str, Any], sd: Mapping[str, torch.Tensor], source: object = "weights") -> "WeightsMeta":
-        """Validate a file's metadata; absent fields are inferred from ``sd`` (prior, upsampler, refiner) or defaulted.
+        """Validate a file's metadata; absent fields are inferred from ``sd`` (prior, upsampler, updater) or defaulted.
 
         Metadata without ``format`` (hand-written sidecars) is read as the current format.
 
@@ -123,7 +123,7 @@ class WeightsMeta:
         values = {k: config[k] for k in known if k in config}
         values.setdefault("prior", infer_prior(sd, config))
         values.setdefault("upsampler", "convex" if any(k.startswith(UPSAMPLER_PREFIX) for k in sd) else "bilinear")
-        values.setdefault("refiner", "local" if any(k.startswith(REFINER_PREFIX) for k in sd) else "none")
+        values.setdefault("updater", "local" if any(k.startswith(UPDATER_PREFIX) for k in sd) else "none")
         try:
             return cls(**values, extra={k: v for k, v in config.items() if k not in known})
         except WeightsError as exc:

@@ -13,7 +13,7 @@ from .meta import WeightsError, WeightsMeta
 
 def network_for(meta: WeightsMeta, prior: Optional[nn.Module] = None, prior_stride: int = 8,
                 source: str = "weights") -> DoduoNet:
-    """A freshly initialised network with ``meta``'s architecture (candidate ratio, upsampler, refiner) around ``prior``.
+    """A freshly initialised network with ``meta``'s architecture (candidate ratio, upsampler, updater) around ``prior``.
 
     Args:
         meta: the metadata (``meta.prior`` names the backbone that ``prior`` must be; None: no prior).
@@ -29,6 +29,6 @@ def network_for(meta: WeightsMeta, prior: Optional[nn.Module] = None, prior_stri
                            f"{'no' if prior is None else 'a'} prior backbone was given")
     try:
         return DoduoNet(prior, candidate_ratio=meta.candidate_ratio, upsampler=meta.upsampler, prior_stride=prior_stride,
-                        refiner=meta.refiner)
+                        updater=meta.updater)
     except ValueError as exc:
         raise WeightsError(f"{source}: {exc}") from None

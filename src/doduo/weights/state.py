@@ -11,13 +11,13 @@ from typing import Mapping, Union
 import torch
 from torch import nn
 
-from ..models.refiner import REFINER_PREFIX
+from ..models.updater import UPDATER_PREFIX
 from ..models.upsampler import UPSAMPLER_PREFIX
 from .meta import WeightsError
 
 PathLike = Union[str, os.PathLike]
 PRIOR_PREFIX = "dino."  # the frozen semantic prior's tensors (rebuilt from its own weights, never trained)
-KNOWN_ROOTS = ("unimatch.", PRIOR_PREFIX, UPSAMPLER_PREFIX, REFINER_PREFIX)
+KNOWN_ROOTS = ("unimatch.", PRIOR_PREFIX, UPSAMPLER_PREFIX, UPDATER_PREFIX)
 WRAPPER_PREFIXES = ("module.", "model.", "net.", "doduo.", "_orig_mod.")
 
 

@@ -1,7 +1,7 @@
-"""Learned local refinement of the 1/8 flow (a model option beyond the paper; off by default).
+"""Learned local update of the 1/8 flow (a model option beyond the paper; off by default).
 
 The paper's flow is the expectation of a masked softmax over the whole candidate set: where the
-probability has two modes, or a wide one, it lands between them. The refiner corrects it locally,
+probability has two modes, or a wide one, it lands between them. The updater corrects it locally,
 the way RAFT iterates: a few steps of a convolutional GRU, each reading the correlation of the
 source's matching features with the target's around the current estimate (a pyramid of average-pooled
 target features, so the reach grows with each level) and adding a flow update.
@@ -12,12 +12,12 @@ target features, so the reach grows with each level) and adding a flow update.
   level ``l`` (level ``l`` pools ``2^l x 2^l`` cells). Sampling is bilinear, ``align_corners=False``
   (:mod:`doduo.conventions`): a flow-grid position ``x`` is ``(x + 0.5) / 2^l - 0.5`` at level ``l``, whose
   own size normalizes it. Outside the target the features are zero.
-* The update head's last layer is zero-initialised, so a network given the refiner starts with
+* The update head's last layer is zero-initialised, so a network given the updater starts with
   exactly the flow it had without one (training only moves away where it helps).
 * The estimate is detached before each lookup (as RAFT does): the update learns from the
   correlation it reads, not through the sampling positions.
 
-Parameter names live under ``refiner.``; the authors' keys are untouched.
+Parameter names live under ``updater.``; the authors' keys are untouched.
 """
 from __future__ import annotations
 
@@ -27,14 +27,14 @@ from torch import nn
 
 from ..conventions import coords_grid, normalize_coords
 
-REFINERS = ("none", "local")
-REFINER_PREFIX = "refiner."  # state-dict keys of the learned refinement (DoduoNet.refiner)
+UPDATERS = ("none", "local")
+UPDATER_PREFIX = "updater."  # state-dict keys of the learned local update (DoduoNet.updater)
 
 
-def check_refiner(name: str) -> str:
-    """``name`` if it is a known refinement, else a ValueError naming the choices."""
-    if name not in REFINERS:
-        raise ValueError(f"unknown refiner {name!r}; choose one of {', '.join(REFINERS)}")
+def check_updater(name: str) -> str:
+    """``name`` if it is a known updater, else a ValueError naming the choices."""
+    if name not in UPDATERS:
+        raise ValueError(f"unknown updater {name!r}; choose one of {', '.join(UPDATERS)}")
     return name
 
 
@@ -99,8 +99,8 @@ class ConvGRU(nn.Module):
         return (1 - z) * h + z * q
 
 
-class LocalRefiner(nn.Module):
-    """Iterative local refinement of a 1/8 flow from the matching features.
+class LocalUpdater(nn.Module):
+    """Iterative local update of a 1/8 flow from the matching features.
 
     Args:
         channels: channels of the matching features (128 in Doduo).
@@ -124,7 +124,7 @@ class LocalRefiner(nn.Module):
         nn.init.zeros_(self.head[-1].bias)
 
     def forward(self, f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor) -> torch.Tensor:
-        """``f_src``, ``f_dst`` [B, C, h, w] matching features, ``flow_cells`` [B, 2, h, w] cells -> refined [B, 2, h, w]."""
+        """``f_src``, ``f_dst`` [B, C, h, w] matching features, ``flow_cells`` [B, 2, h, w] cells -> updated [B, 2, h, w]."""
         b, _, h, w = f_src.shape
         pyramid = correlation_pyramid(f_src, f_dst, self.levels)
         state, ctx = self.context(f_src).chunk(2, 1)
