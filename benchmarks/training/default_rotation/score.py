@@ -88,16 +88,24 @@ def main() -> None:
     ap.add_argument("--rule", choices=("rotation", "network"), default="rotation",
                     help="rotation: the wide-motion rules (choose); network: the long distillation run's rule "
                          "(choose_network)")
+    ap.add_argument("--mode-seeking", type=int, nargs=2, default=None, metavar=("RADIUS", "STEPS"),
+                    help="the candidates run with this mode seeking (doduo.models.mode_seeking); the shipped "
+                         "reference runs without; pass the shipped file as a candidate to score it with")
     args = ap.parse_args()
     size = tuple(args.size)
+    seek = None if args.mode_seeking is None else tuple(args.mode_seeking)
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     rot = rotated_pairs(args.pairs, size)
     small = None if args.no_small_objects else small_object_pairs(n=args.small_object_pairs)
     results = {}
-    for name, path in [("shipped", str(bundled_weights())), *((w, w) for w in args.weights)]:  # named by their paths
+    suffix = "" if seek is None else f" + mode seeking {seek[0]},{seek[1]}"
+    for name, path in [("shipped", str(bundled_weights())), *((w + suffix, w) for w in args.weights)]:  # named by paths
         start = time.perf_counter()
-        results[name] = {"path": path, "as_shipped": scores(load_as_default(path), sel, rot, small),
-                         "network_alone": scores(doduo.load(path), sel, rot)}
+        shipped, alone = load_as_default(path), doduo.load(path)
+        if name != "shipped":
+            shipped.net.mode_seeking = alone.net.mode_seeking = seek
+        results[name] = {"path": path, "mode_seeking": None if name == "shipped" else seek,
+                         "as_shipped": scores(shipped, sel, rot, small), "network_alone": scores(alone, sel, rot)}
         r = results[name]
         small_txt = f", small-object EPE {r['as_shipped']['small_object_epe']:.2f} px" if small is not None else ""
         print(f"{name}: as shipped score {r['as_shipped']['score']:.3f} px, rotated EPE {r['as_shipped']['rotated_epe']:.2f} px"

@@ -15,6 +15,7 @@ from torch import nn
 from ..conventions import coords_grid, upsample_flow
 from .encoder import CNNEncoder
 from .matching import check_ratio, match_candidates
+from .mode_seeking import check_mode_seeking, mode_seek
 from .network import STRIDE, ImageState, NetOutput
 from .position import add_window_position
 from .updater import LocalUpdater, check_updater
@@ -57,6 +58,10 @@ class DoduoNet(nn.Module):
             and its tokens are upsampled bilinearly onto the flow grid, see :func:`coarse_prior_tokens`).
             An inference setting: the weights are the same.
 
+    ``mode_seeking`` (an inference setting, None by default: the paper's flow): ``(radius, steps)`` of mean shift on
+    the cost volume from the soft-argmax flow to its nearest peak (:mod:`doduo.models.mode_seeking`), before the
+    updater and the upsampler.
+
     ``features_bf16`` (an inference setting, off by default; ``DoduoModel``'s ``bf16="features"`` turns it on):
     the CNN encoder and the feature transformer run under bfloat16 autocast and hand float32 features on, so the
     semantic prior, the matching and the upsampler stay float32.
@@ -76,6 +81,7 @@ class DoduoNet(nn.Module):
         self.widen_ties = True  # exact tie handling; graph export (doduo.deploy) turns it off
         self.prior_stride = check_prior_stride(prior_stride)
         self.features_bf16 = False
+        self.mode_seeking: Optional[tuple[int, int]] = None
 
     def _features_precision(self, x: torch.Tensor):
         """bf16 autocast for the CNN encoder and the transformer when ``features_bf16``, else a no-op (so an outer
@@ -110,13 +116,16 @@ class DoduoNet(nn.Module):
                        sem_dst: Optional[torch.Tensor], upsample: bool = True) -> NetOutput:
         """Cost volume, candidate mask and soft-argmax from transformer features [B, C, h, w]."""
         learned = upsample and self.upsampler is not None
-        updated = self.updater is not None
+        seek = check_mode_seeking(self.mode_seeking)
+        changed = self.updater is not None or seek is not None  # the 1/8 flow changes after the matching
         out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
-                                 upsample and not learned and not updated, widen_ties=self.widen_ties)
-        if updated:
+                                 upsample and not learned and not changed, widen_ties=self.widen_ties)
+        if seek is not None:
+            out.flow_cells = mode_seek(f_src, f_dst, out.flow_cells, *seek)  # [B, 2, h, w] cells
+        if self.updater is not None:
             out.flow_cells = self.updater(f_src, f_dst, out.flow_cells)  # [B, 2, h, w] cells
-            if upsample and not learned:
-                out.flow = upsample_flow(out.flow_cells, STRIDE)
+        if changed and upsample and not learned:
+            out.flow = upsample_flow(out.flow_cells, STRIDE)
         if learned:
             out.flow = self.upsampler(f_src, out.flow_cells)  # [B, 2, H, W] pixels
         return out

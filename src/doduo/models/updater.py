@@ -38,6 +38,13 @@ def check_updater(name: str) -> str:
     return name
 
 
+def window_offsets(radius: int, device=None, dtype=torch.float32) -> torch.Tensor:
+    """``[(2r + 1)^2, 2]`` offsets (x, y) of a window, row-major (``dy``, then ``dx``): :func:`local_correlation`'s order."""
+    d = torch.arange(-radius, radius + 1, device=device, dtype=dtype)
+    dy, dx = torch.meshgrid(d, d, indexing="ij")
+    return torch.stack([dx, dy], -1).reshape(-1, 2)
+
+
 def correlation_pyramid(f_src: torch.Tensor, f_dst: torch.Tensor, levels: int) -> list[torch.Tensor]:
     """All-pairs correlation ``<f_src(p), f_dst(q)> / sqrt(C)``, pooled over ``q`` into ``levels`` maps.
 
@@ -70,9 +77,7 @@ def local_correlation(pyramid: list[torch.Tensor], target: torch.Tensor, radius:
         ``[B, L (2r+1)^2, h, w]``, level-major, then the window row-major (``dy``, then ``dx``).
     """
     b, _, h, w = target.shape
-    d = torch.arange(-radius, radius + 1, device=target.device, dtype=target.dtype)
-    dy, dx = torch.meshgrid(d, d, indexing="ij")
-    offsets = torch.stack([dx, dy], -1).reshape(1, 1, -1, 2)  # [1, 1, K, 2] (x, y)
+    offsets = window_offsets(radius, target.device, target.dtype).view(1, 1, -1, 2)  # [1, 1, K, 2] (x, y)
     pts0 = target.permute(0, 2, 3, 1).reshape(b * h * w, 1, 1, 2)  # [Bhw, 1, 1, 2] flow-grid cells
     out = []
     for level, corr in enumerate(pyramid):
