@@ -1,8 +1,8 @@
 """Mode seeking's candidates on the selection set, the network alone (docs/training.md, "Mode seeking on the cost
 volume"; the rule written before this ran). One thread, about 80 s a candidate:
 
-    OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select.py --json benchmarks/training/mode_seeking/selection_network_alone.json
-    OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select.py --extended \
+    OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --json benchmarks/training/mode_seeking/selection_network_alone.json
+    OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --extended \
         --json benchmarks/training/mode_seeking/selection_extended.json > benchmarks/training/mode_seeking/selection_extended.log
 """
 from __future__ import annotations
