@@ -6,7 +6,7 @@ import torch
 
 from doduo.conventions import upsample_flow
 from doduo.models.doduo_net import DoduoNet
-from doduo.models.mode_seeking import check_mode_seeking, mode_seek
+from doduo.models.mode_seeking import check_mode_seeking, mode_seek, mode_seek_candidates
 
 
 def sharp_shifted_pair(dx: int, dy: int, h: int = 12, w: int = 16, c: int = 256) -> tuple[torch.Tensor, torch.Tensor]:
@@ -37,6 +37,21 @@ def test_a_start_at_the_peak_stays_there():
     assert float((out - truth)[..., 2:10, 1:14].abs().max()) < 5e-3  # the other costs' weights nearly cancel
 
 
+def test_candidate_mean_shift_climbs_to_the_nearer_mode_of_the_matching_distribution():
+    """Two modes of the candidates' probabilities: x = 4 (two cells, 0.3 each) and x = 10 (0.4). From an estimate at
+    6.5 a kernel of half-width 3 sees only the first, whose probability-weighted mean is x = 4.5; a cell whose kernel
+    holds no candidate keeps its estimate."""
+    position = torch.tensor([[4.0, 5.0], [5.0, 5.0], [10.0, 5.0]]).view(1, 1, 3, 2).expand(1, 2, 3, 2)  # [B, N=2, K, 2]
+    prob = torch.tensor([0.3, 0.3, 0.4]).view(1, 1, 3).expand(1, 2, 3)
+    # source cells (0, 0) and (1, 0) of a 1x2 grid: flows that put their estimates at (6.5, 5) and (20, 5)
+    flow = torch.tensor([[6.5, 19.0], [5.0, 5.0]]).view(1, 2, 1, 2)
+    out = mode_seek_candidates(position, prob, flow, radius=3, steps=3)
+    assert torch.allclose(out[0, :, 0, 0], torch.tensor([4.5, 5.0]))  # target (4.5, 5) from source (0, 0)
+    assert torch.equal(out[0, :, 0, 1], flow[0, :, 0, 1])  # nothing within 3 cells of (20, 5): unchanged
+    net_flow = (position * prob[..., None]).sum(2)[0, 0]  # the soft-argmax: (6.7, 5), between the modes
+    assert torch.allclose(net_flow, torch.tensor([6.7, 5.0]))
+
+
 def test_network_setting_changes_the_flow_and_keeps_it_consistent():
     torch.manual_seed(0)
     net = DoduoNet(None).eval()
@@ -48,10 +63,34 @@ def test_network_setting_changes_the_flow_and_keeps_it_consistent():
     assert not torch.allclose(plain.flow_cells, seek.flow_cells)
     assert torch.allclose(seek.flow, upsample_flow(seek.flow_cells, 8), atol=1e-5)  # the upsampled flow follows
     assert torch.equal(seek.prob_max, plain.prob_max)  # the matching itself is unchanged
+    with torch.no_grad():
+        net.mode_seeking = (2, 2, "candidates")  # no prior: every target is a candidate, the cost windows are used
+        assert torch.equal(net(x, y).flow_cells, seek.flow_cells)
 
 
-@pytest.mark.parametrize("bad", [(0, 1), (1,), "3,3", (1.5, 2), (True, 1)])
+def test_candidate_support_uses_the_networks_candidates():
+    """With a prior, the candidates' support weighs only the kept targets: its flow equals mode_seek_candidates on the
+    network's own matching, and differs from the cost-window support."""
+    from fakes import TinyBackbone
+
+    torch.manual_seed(0)
+    net = DoduoNet(TinyBackbone(), candidate_ratio=0.1).eval()
+    x, y = torch.rand(1, 3, 64, 96), torch.rand(1, 3, 64, 96)
+    with torch.no_grad():
+        plain = net(x, y)
+        net.mode_seeking = (2, 2, "candidates")
+        cand = net(x, y)
+        net.mode_seeking = (2, 2)
+        window = net(x, y)
+    grid = torch.stack(torch.meshgrid(torch.arange(12.0), torch.arange(8.0), indexing="xy"), -1).reshape(-1, 2)  # [96, 2]
+    m = plain.matching
+    expected = mode_seek_candidates(grid[m.index], m.prob, plain.flow_cells, 2, 2)
+    assert torch.allclose(cand.flow_cells, expected, atol=1e-6)
+    assert not torch.allclose(cand.flow_cells, window.flow_cells)
+
+
+@pytest.mark.parametrize("bad", [(0, 1), (1,), "3,3", (1.5, 2), (True, 1), (3, 3, "grid"), (3, 3, "window", 1)])
 def test_bad_settings_say_what_is_accepted(bad):
-    with pytest.raises(ValueError, match=r"mode_seeking must be \(radius, steps\) with integers >= 1, or None"):
+    with pytest.raises(ValueError, match=r"mode_seeking must be \(radius, steps\) or \(radius, steps, support\)"):
         check_mode_seeking(bad)
-    assert check_mode_seeking(None) is None and check_mode_seeking((3, 3)) == (3, 3)
+    assert check_mode_seeking(None) is None and check_mode_seeking((3, 3)) == (3, 3, "window")

@@ -4,6 +4,8 @@ volume"; the rule written before this ran). One thread, about 80 s a candidate:
     OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --json benchmarks/training/mode_seeking/selection_network_alone.json
     OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --extended \
         --json benchmarks/training/mode_seeking/selection_extended.json > benchmarks/training/mode_seeking/selection_extended.log
+    OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --candidates \
+        --json benchmarks/training/mode_seeking/selection_candidates.json > benchmarks/training/mode_seeking/selection_candidates.log
 """
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ from doduo.train.validate import selection_pairs, selection_scores
 
 CANDIDATES = (None, (1, 1), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3))  # (radius, steps); None: the paper's flow
 EXTENDED = ((3, 5), (3, 8), (4, 3), (4, 5), (4, 8), (6, 3), (6, 5), (6, 8))  # the rule's extension
+ON_CANDIDATES = ((3, 3, "candidates"), (3, 8, "candidates"), (6, 3, "candidates"), (6, 8, "candidates"))
 
 
 def main() -> None:
@@ -26,11 +29,12 @@ def main() -> None:
     ap.add_argument("--json", required=True)
     ap.add_argument("--weights", default="doduo", help="weights file or model name (default: the shipped network)")
     ap.add_argument("--extended", action="store_true", help="the extension's candidates instead of the first six")
+    ap.add_argument("--candidates", action="store_true", help="mean shift on the candidates' probabilities")
     args = ap.parse_args()
     torch.set_num_threads(1)
     sel = selection_pairs()
     res = {}
-    for setting in EXTENDED if args.extended else CANDIDATES:
+    for setting in ON_CANDIDATES if args.candidates else EXTENDED if args.extended else CANDIDATES:
         start = time.time()
         model = doduo.load(args.weights, refine=None)
         model.net.mode_seeking = setting

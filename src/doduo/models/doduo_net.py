@@ -15,7 +15,7 @@ from torch import nn
 from ..conventions import coords_grid, upsample_flow
 from .encoder import CNNEncoder
 from .matching import check_ratio, match_candidates
-from .mode_seeking import check_mode_seeking, mode_seek
+from .mode_seeking import check_mode_seeking, mode_seek, mode_seek_candidates
 from .network import STRIDE, ImageState, NetOutput
 from .position import add_window_position
 from .updater import LocalUpdater, check_updater
@@ -58,9 +58,9 @@ class DoduoNet(nn.Module):
             and its tokens are upsampled bilinearly onto the flow grid, see :func:`coarse_prior_tokens`).
             An inference setting: the weights are the same.
 
-    ``mode_seeking`` (an inference setting, None by default: the paper's flow): ``(radius, steps)`` of mean shift on
-    the cost volume from the soft-argmax flow to its nearest peak (:mod:`doduo.models.mode_seeking`), before the
-    updater and the upsampler.
+    ``mode_seeking`` (an inference setting, None by default: the paper's flow): ``(radius, steps)`` or ``(radius, steps,
+    support)`` of mean shift from the soft-argmax flow to its nearest peak, on the cost volume's windows or on the
+    candidates' matching probabilities (:mod:`doduo.models.mode_seeking`), before the updater and the upsampler.
 
     ``features_bf16`` (an inference setting, off by default; ``DoduoModel``'s ``bf16="features"`` turns it on):
     the CNN encoder and the feature transformer run under bfloat16 autocast and hand float32 features on, so the
@@ -121,7 +121,13 @@ class DoduoNet(nn.Module):
         out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
                                  upsample and not learned and not changed, widen_ties=self.widen_ties)
         if seek is not None:
-            out.flow_cells = mode_seek(f_src, f_dst, out.flow_cells, *seek)  # [B, 2, h, w] cells
+            radius, steps, support = seek
+            m = out.matching
+            if support == "candidates" and m.index is not None:
+                grid = coords_grid(1, *f_src.shape[-2:], f_src.device)[0].flatten(1).t()  # [h*w, 2]
+                out.flow_cells = mode_seek_candidates(grid[m.index], m.prob, out.flow_cells, radius, steps)
+            else:  # the cost volume's windows (also a network without a prior: every target is a candidate)
+                out.flow_cells = mode_seek(f_src, f_dst, out.flow_cells, radius, steps)  # [B, 2, h, w] cells
         if self.updater is not None:
             out.flow_cells = self.updater(f_src, f_dst, out.flow_cells)  # [B, 2, h, w] cells
         if changed and upsample and not learned:

@@ -7,8 +7,13 @@ cost corrects that without parameters: each step takes the softmax of the cost `
 (bilinearly sampled, :func:`doduo.models.updater.local_correlation`) and moves the estimate to the window's
 expectation. Outside the target the cost is 0, as in the updater's correlation.
 
-An inference setting of :class:`doduo.models.doduo_net.DoduoNet` (``mode_seeking = (radius, steps)``, or None
-for the paper's flow); the weights do not change.
+A second support, ``"candidates"`` (:func:`mode_seek_candidates`), runs the mean shift on the network's own
+matching distribution instead: the masked softmax over the semantic candidate set, with a flat kernel of half-width
+``radius`` cells around the estimate. Targets the prior excluded carry no weight there, so the estimate can only
+climb to a mode the prior offers.
+
+An inference setting of :class:`doduo.models.doduo_net.DoduoNet` (``mode_seeking = (radius, steps)`` or
+``(radius, steps, support)``, or None for the paper's flow); the weights do not change.
 """
 from __future__ import annotations
 
@@ -43,15 +48,48 @@ def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor
     return flow.to(flow_cells.dtype)
 
 
-def check_mode_seeking(setting: Optional[tuple[int, int]]) -> Optional[tuple[int, int]]:
-    """``(radius, steps)`` as ints (both >= 1), or None; anything else is a ValueError saying what is accepted."""
+def mode_seek_candidates(position: torch.Tensor, prob: torch.Tensor, flow_cells: torch.Tensor, radius: int,
+                         steps: int) -> torch.Tensor:
+    """Mean-shift steps from ``flow_cells`` on the matching distribution over the candidate set (flat kernel).
+
+    Args:
+        position: ``[B, N, K, 2]`` the candidates' target cells (x, y), N = h w source cells row-major.
+        prob: ``[B, N, K]`` their matching probabilities (0 for padded slots).
+        flow_cells: ``[B, 2, h, w]`` flow in grid cells (the start).
+        radius: the kernel's half-width in cells (Chebyshev distance).
+        steps: mean-shift steps; a cell with no candidate inside the kernel keeps its estimate.
+
+    Returns:
+        ``[B, 2, h, w]`` flow in grid cells.
+    """
+    b, _, h, w = flow_cells.shape
+    base = coords_grid(b, h, w, flow_cells.device).flatten(2).transpose(1, 2)  # [B, N, 2]
+    target = base + flow_cells.float().flatten(2).transpose(1, 2)  # [B, N, 2]
+    for _ in range(steps):
+        near = ((position - target[:, :, None]).abs().amax(-1) <= radius).to(prob.dtype)  # [B, N, K]
+        weight = prob * near  # [B, N, K]
+        total = weight.sum(-1, keepdim=True)  # [B, N, 1]
+        mean = torch.einsum("bnk,bnkd->bnd", weight, position) / total.clamp(min=1e-12)  # [B, N, 2]
+        target = torch.where(total > 0, mean, target)
+    return (target - base).transpose(1, 2).reshape(b, 2, h, w).to(flow_cells.dtype)
+
+
+SUPPORTS = ("window", "candidates")
+
+
+def check_mode_seeking(setting: Optional[tuple]) -> Optional[tuple[int, int, str]]:
+    """``(radius, steps, support)`` from ``(radius, steps)`` or ``(radius, steps, support)`` (ints >= 1, a support of
+    :data:`SUPPORTS`; ``"window"`` when left out), or None; anything else is a ValueError saying what is accepted."""
     if setting is None:
         return None
     try:
-        radius, steps = setting
-        ok = all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in (radius, steps))
+        radius, steps, *rest = setting
+        support = rest[0] if rest else "window"
+        ok = len(rest) <= 1 and support in SUPPORTS and all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in (radius, steps))
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise ValueError(f"mode_seeking must be (radius, steps) with integers >= 1, or None; got {setting!r}")
-    return int(radius), int(steps)
+        raise ValueError(f"mode_seeking must be (radius, steps) or (radius, steps, support) with integers >= 1 and a "
+                         f"support of {', '.join(SUPPORTS)}, or None; got {setting!r}")
+    return int(radius), int(steps), support
