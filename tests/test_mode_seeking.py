@@ -94,3 +94,11 @@ def test_bad_settings_say_what_is_accepted(bad):
     with pytest.raises(ValueError, match=r"mode_seeking must be \(radius, steps\) or \(radius, steps, support\)"):
         check_mode_seeking(bad)
     assert check_mode_seeking(None) is None and check_mode_seeking((3, 3)) == (3, 3, "window")
+
+
+def test_chunks_give_the_same_flow():
+    torch.manual_seed(2)
+    f, g, flow = torch.randn(2, 32, 6, 10), torch.randn(2, 32, 6, 10), torch.randn(2, 2, 6, 10) * 2
+    whole = mode_seek(f, g, flow, radius=2, steps=3)
+    chunked = mode_seek(f, g, flow, radius=2, steps=3, budget=7 * 60)  # 7 source cells a chunk (the last one short)
+    assert torch.allclose(whole, chunked, atol=1e-6) and not torch.allclose(whole, flow)

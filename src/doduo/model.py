@@ -20,6 +20,7 @@ from .results import FlowResult, MatchResult, sample_judgement
 from .io import ImageLike, normalize, to_batch
 from .models.matching import dense_mask_from, min_grid_cells
 from .models.network import STRIDE, FlowNetwork, ImageState, NetOutput, check_network
+from .models.mode_seeking import check_mode_seeking
 from .precision import emulated_bf16, emulated_bf16_notice, resolve_bf16
 
 
@@ -42,15 +43,24 @@ class DoduoModel(CorrespondenceModel):
             ``"auto"``: ``"features"`` where bf16 is native on the device, else fp32 (the refined default's
             choice, docs/performance.md). :attr:`bf16` is the mode that runs on the current device.
         frame_batch: how many target frames :meth:`match_frames` runs per batch.
+        mode_seeking: ``(radius, steps)`` of mean shift from the network's soft-argmax flow to the nearest peak of
+            its cost volume (:mod:`doduo.models.mode_seeking`; a Doduo network only), or None for the paper's flow
+            (the default here; ``doduo.load()`` sets ``doduo.pretrained.DEFAULT_MODE_SEEKING``).
     """
 
     net: FlowNetwork
 
     def __init__(self, net: FlowNetwork, name: str = "doduo", device: str = "cpu", resolution: Optional[Sequence[int]] = None,
                  max_side: Optional[int] = None, bf16: "bool | str" = False, frame_batch: int = 4,
-                 max_pixels: Optional[int] = None):
+                 max_pixels: Optional[int] = None, mode_seeking: Optional[tuple] = None):
         super().__init__(multiple=16, resolution=resolution, max_side=max_side, max_pixels=max_pixels)
         check_network(net)
+        if mode_seeking is not None:
+            check_mode_seeking(mode_seeking)
+            if not hasattr(net, "mode_seeking"):
+                raise ValueError(f"mode_seeking needs a Doduo network (its cost volume); {type(net).__name__} has none: "
+                                 "leave mode_seeking out")
+            net.mode_seeking = tuple(mode_seeking)
         self.net = net.eval()
         ratio = net.candidate_ratio
         has_prior = net.dino is not None

@@ -88,18 +88,31 @@ def main() -> None:
     ap.add_argument("--rule", choices=("rotation", "network"), default="rotation",
                     help="rotation: the wide-motion rules (choose); network: the long distillation run's rule "
                          "(choose_network)")
-    ap.add_argument("--mode-seeking", type=int, nargs=2, default=None, metavar=("RADIUS", "STEPS"),
+    ap.add_argument("--mode-seeking", nargs="+", default=None, metavar="RADIUS STEPS [SUPPORT]",
                     help="the candidates run with this mode seeking (doduo.models.mode_seeking); the shipped "
                          "reference runs without; pass the shipped file as a candidate to score it with")
+    ap.add_argument("--reference", default=None,
+                    help="take the shipped network's scores from this earlier scores JSON (same code, sets and host) "
+                         "instead of scoring it again")
     args = ap.parse_args()
     size = tuple(args.size)
-    seek = None if args.mode_seeking is None else tuple(args.mode_seeking)
+    seek = None
+    if args.mode_seeking is not None:
+        from doduo.models.mode_seeking import check_mode_seeking
+
+        seek = check_mode_seeking((*map(int, args.mode_seeking[:2]), *args.mode_seeking[2:]))
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     rot = rotated_pairs(args.pairs, size)
     small = None if args.no_small_objects else small_object_pairs(n=args.small_object_pairs)
     results = {}
-    suffix = "" if seek is None else f" + mode seeking {seek[0]},{seek[1]}"
-    for name, path in [("shipped", str(bundled_weights())), *((w + suffix, w) for w in args.weights)]:  # named by paths
+    if args.reference:
+        earlier = json.loads(Path(args.reference).read_text())
+        if earlier["size"] != list(size):
+            raise SystemExit(f"--reference {args.reference} was scored at {earlier['size']}, not {list(size)}")
+        results["shipped"] = {**earlier["candidates"]["shipped"], "from": args.reference}
+    suffix = "" if seek is None else f" + mode seeking {seek[0]},{seek[1]}" + ("" if seek[2] == "window" else f" on the {seek[2]}")
+    todo = [] if args.reference else [("shipped", str(bundled_weights()))]
+    for name, path in [*todo, *((w + suffix, w) for w in args.weights)]:  # named by their paths
         start = time.perf_counter()
         shipped, alone = load_as_default(path), doduo.load(path)
         if name != "shipped":

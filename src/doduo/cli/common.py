@@ -82,6 +82,19 @@ def device(text: str) -> str:
     return text
 
 
+def mode_seeking_arg(text: str) -> "tuple[int, int] | str":
+    """``--mode-seeking``: ``"off"`` or ``"R,S"`` (radius and steps, integers >= 1) -> ``"off"`` or ``(R, S)``."""
+    if text == "off":
+        return text
+    from ..models.mode_seeking import check_mode_seeking
+
+    try:
+        radius, steps = (int(v) for v in text.split(","))
+        return check_mode_seeking((radius, steps))[:2]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected R,S (radius and steps, integers >= 1, e.g. 6,8) or off, got {text!r}") from None
+
+
 BF16_CHOICES = ("off", "auto", "prior", "features", "all")  # --bf16 MODE (doduo.precision.BF16_MODES; off = False)
 MODEL_HELP = "model name (see `doduo models`) or weights file; default: doduo"
 DODUO_METHOD_HELP = ("the model the method 'doduo' of --methods stands for (a name or weights file); --resolution, "
@@ -124,6 +137,12 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--rotation-margin", type=unit_float, default=None, metavar="M",
                    help="with --test-rotations: a turned answer replaces the plain one only when its mean confidence "
                         f"is higher by more than M; default: the model's own ({margin} for doduo refined, else 0)")
+    from ..pretrained import DEFAULT_MODE_SEEKING
+
+    g.add_argument("--mode-seeking", type=mode_seeking_arg, default=None, metavar="R,S|off",
+                   help="mean shift from the network's flow to the nearest peak of its cost volume: S steps in a window "
+                        "of radius R cells; off = the paper's soft-argmax flow; default: the model's own "
+                        f"({DEFAULT_MODE_SEEKING[0]},{DEFAULT_MODE_SEEKING[1]} for doduo, off otherwise)")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
@@ -145,6 +164,8 @@ def model_options(args: argparse.Namespace) -> dict:
     for key in ("test_rotations", "rotation_gate", "rotation_margin"):
         if getattr(args, key, None) is not None:
             opts[key] = getattr(args, key)
+    if getattr(args, "mode_seeking", None) is not None:
+        opts["mode_seeking"] = None if args.mode_seeking == "off" else args.mode_seeking
     return opts
 
 
@@ -168,6 +189,8 @@ def load_model_from_args(args: argparse.Namespace, device: Optional[str] = None,
             raise ValueError(f"model {model_name(args)!r} has no bf16 mode; drop --bf16") from None
         if "prior_stride" in opts and "prior_stride" in str(exc):
             raise ValueError(f"model {model_name(args)!r} is not a Doduo network; drop --prior-stride") from None
+        if "mode_seeking" in opts and "mode_seeking" in str(exc):
+            raise ValueError(f"model {model_name(args)!r} is not a Doduo network; drop --mode-seeking") from None
         raise
 
 

@@ -131,7 +131,7 @@ def data_record(data: dict) -> dict:
 def model_label(name: str, options: Mapping[str, object]) -> str:
     """The results key of model ``name`` loaded with ``options``: ``"doduo"``, ``"doduo (bf16)"``,
     ``"doduo (bf16, 256x320, max_pixels 0)"``, ``"doduo (refine none)"``, ``"doduo (bf16 features)"``,
-    ``"doduo (fp32)"`` (``bf16=False`` given)."""
+    ``"doduo (fp32)"`` (``bf16=False`` given), ``"doduo (mode seeking off)"``."""
     parts = []
     if "bf16" in options:
         mode = options["bf16"]
@@ -151,6 +151,9 @@ def model_label(name: str, options: Mapping[str, object]) -> str:
     for key in ("rotation_gate", "rotation_margin"):
         if options.get(key) is not None:
             parts.append(f"{key} {options[key]}")
+    if "mode_seeking" in options:
+        seek = options["mode_seeking"]
+        parts.append("mode seeking off" if seek is None else f"mode seeking {seek[0]},{seek[1]}")
     return f"{name} ({', '.join(parts)})" if parts else name
 
 

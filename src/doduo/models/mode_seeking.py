@@ -25,7 +25,8 @@ from ..conventions import coords_grid
 from .updater import correlation_pyramid, local_correlation, window_offsets
 
 
-def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor, radius: int, steps: int) -> torch.Tensor:
+def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor, radius: int, steps: int,
+              budget: int = 1 << 24) -> torch.Tensor:
     """Mean-shift steps from ``flow_cells`` on the cost volume of ``f_src`` and ``f_dst``.
 
     Args:
@@ -33,19 +34,32 @@ def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor
         flow_cells: ``[B, 2, h, w]`` flow in grid cells (the start).
         radius: window radius in cells.
         steps: mean-shift steps.
+        budget: max elements of one chunk's cost rows ``[rows, h w]`` (bounds memory; each source cell's steps
+            depend on its own row only, so chunks run all their steps alone).
 
     Returns:
         ``[B, 2, h, w]`` flow in grid cells.
     """
-    b, _, h, w = f_src.shape
-    pyramid = correlation_pyramid(f_src.float(), f_dst.float(), 1)  # one level: [B h w, 1, h, w]
+    b, c, h, w = f_src.shape
     offsets = window_offsets(radius, f_src.device).view(1, -1, 2, 1, 1)  # [1, K, 2, 1, 1]
-    base = coords_grid(b, h, w, f_src.device)  # [B, 2, h, w]
-    flow = flow_cells.float()
-    for _ in range(steps):
-        prob = local_correlation(pyramid, base + flow, radius).softmax(1)  # [B, K, h, w]
-        flow = flow + (prob[:, :, None] * offsets).sum(1)  # [B, 2, h, w]
-    return flow.to(flow_cells.dtype)
+    src = f_src.float().flatten(2)  # [B, C, N]
+    dst = f_dst.float()
+    base = coords_grid(1, h, w, f_src.device).flatten(2)  # [1, 2, N]
+    flow = flow_cells.float().flatten(2)  # [B, 2, N]
+    rows = max(1, budget // (h * w))
+    out = []
+    for r0 in range(0, h * w, rows):
+        fs = src[:, :, r0:r0 + rows]  # [B, C, R]
+        n = fs.shape[-1]
+        # the chunk's source cells as a [B, C, 1, R] "image": its correlation rows and estimates share that layout
+        pyramid = correlation_pyramid(fs[:, :, None], dst, 1)  # [B R, 1, h, w]
+        f = flow[:, :, r0:r0 + n, None].transpose(2, 3)  # [B, 2, 1, R]
+        p0 = base[:, :, r0:r0 + n, None].transpose(2, 3)  # [1, 2, 1, R]
+        for _ in range(steps):
+            prob = local_correlation(pyramid, p0 + f, radius).softmax(1)  # [B, K, 1, R]
+            f = f + (prob[:, :, None] * offsets).sum(1)  # [B, 2, 1, R]
+        out.append(f[:, :, 0])  # [B, 2, R]
+    return torch.cat(out, -1).view(b, 2, h, w).to(flow_cells.dtype)
 
 
 def mode_seek_candidates(position: torch.Tensor, prob: torch.Tensor, flow_cells: torch.Tensor, radius: int,

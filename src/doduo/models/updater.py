@@ -49,17 +49,18 @@ def correlation_pyramid(f_src: torch.Tensor, f_dst: torch.Tensor, levels: int) -
     """All-pairs correlation ``<f_src(p), f_dst(q)> / sqrt(C)``, pooled over ``q`` into ``levels`` maps.
 
     Args:
-        f_src, f_dst: ``[B, C, h, w]`` matching features.
+        f_src, f_dst: ``[B, C, h, w]`` and ``[B, C, hd, wd]`` matching features (the target's grid may differ).
         levels: ``L``; cell ``j`` of level ``l`` averages target cells ``2^l j .. 2^l (j + 1) - 1``
             (``ceil_mode``: an odd size keeps a last, narrower cell). Pooling the correlation is
             correlating with pooled target features (both are linear).
 
     Returns:
-        ``L`` maps ``[B h w, 1, h_l, w_l]``, source cells row-major.
+        ``L`` maps ``[B h w, 1, hd_l, wd_l]``, source cells row-major.
     """
     b, c, h, w = f_src.shape
-    corr = torch.einsum("bcn,bcm->bnm", f_src.flatten(2), f_dst.flatten(2)) / c ** 0.5  # [B, hw, hw]
-    out = [corr.reshape(b * h * w, 1, h, w)]
+    hd, wd = f_dst.shape[-2:]
+    corr = torch.einsum("bcn,bcm->bnm", f_src.flatten(2), f_dst.flatten(2)) / c ** 0.5  # [B, h w, hd wd]
+    out = [corr.reshape(b * h * w, 1, hd, wd)]
     for _ in range(levels - 1):
         out.append(F.avg_pool2d(out[-1], 2, ceil_mode=True))
     return out
