@@ -136,6 +136,24 @@ def test_bf16_takes_a_mode_and_names_the_row(words, mode, label):
     assert model_label("doduo", {}) == "doduo"  # not given: the model's own precision
 
 
+@pytest.mark.parametrize("words, seek, label", [(["--mode-seeking", "off"], None, "doduo (mode seeking off)"),
+                                               (["--mode-seeking", "3,5"], (3, 5), "doduo (mode seeking 3,5)")])
+def test_mode_seeking_option_and_row_name(words, seek, label):
+    from doduo.eval.benchmarks import model_label
+
+    opts = model_options(build_parser().parse_args(["match", "a.png", "b.png", "-o", "out"] + words))
+    assert opts == {"mode_seeking": seek} and model_label("doduo", opts) == label
+
+
+@pytest.mark.parametrize("bad", ["6", "6,0", "a,b", "6,8,2"])
+def test_a_bad_mode_seeking_is_one_line(bad, capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["match", "a.png", "b.png", "-o", "out", "--mode-seeking", bad])
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (f"doduo match: error: argument --mode-seeking: expected R,S (radius and steps, integers >= 1, "
+                   f"e.g. 6,8) or off, got {bad!r}")
+
+
 def test_a_bad_bf16_mode_is_one_line(capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["match", "a.png", "b.png", "-o", "out", "--bf16", "half"])
@@ -186,6 +204,14 @@ def test_bf16_on_a_model_without_it_is_one_line(tmp_path, pair, capsys):
     rc = main(["match", str(pair[0]), str(pair[1]), "-o", str(tmp_path / "o"), "--model", "zero", "--bf16", "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 1 and err == "doduo match: error: model 'zero' has no bf16 mode; drop --bf16"
+    assert not (tmp_path / "o").exists()
+
+
+def test_mode_seeking_on_a_model_without_it_is_one_line(tmp_path, pair, capsys):
+    rc = main(["match", str(pair[0]), str(pair[1]), "-o", str(tmp_path / "o"), "--model", "zero", "--mode-seeking", "2,2",
+               "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and err == "doduo match: error: model 'zero' is not a Doduo network; drop --mode-seeking"
     assert not (tmp_path / "o").exists()
 
 

@@ -54,7 +54,8 @@ def test_export_of_a_bf16_features_model_is_float32_and_restores_the_setting(tmp
 
 
 def test_torch_export_of_a_network_with_the_updater(tmp_path):
-    """The learned local update (grid_sample windows of the correlation pyramid) exports and matches the eager flow."""
+    """The learned local update and mode seeking (grid_sample windows of the correlation pyramid) export and match the
+    eager flow."""
     from doduo.model import DoduoModel
     from doduo.models.doduo_net import DoduoNet
 
@@ -62,7 +63,7 @@ def test_torch_export_of_a_network_with_the_updater(tmp_path):
     net = DoduoNet(None, updater="local")
     with torch.no_grad():
         net.updater.head[-1].weight.normal_(0, 0.01)  # not the identity, so the updater's output is checked
-    model = DoduoModel(net)
+    model = DoduoModel(net, mode_seeking=(2, 3))
     path = export_model(model, (64, 80), tmp_path / "updated.pt2", fmt="torch")
     a, b = torch.randn(1, 3, 64, 80), torch.randn(1, 3, 64, 80)
     with torch.no_grad():

@@ -102,3 +102,17 @@ def test_chunks_give_the_same_flow():
     whole = mode_seek(f, g, flow, radius=2, steps=3)
     chunked = mode_seek(f, g, flow, radius=2, steps=3, budget=7 * 60)  # 7 source cells a chunk (the last one short)
     assert torch.allclose(whole, chunked, atol=1e-6) and not torch.allclose(whole, flow)
+
+
+def test_model_option_and_the_defaults():
+    from fakes import PatchPrior, TinyBackbone
+
+    import doduo
+    from doduo.model import DoduoModel
+    from doduo.models.semantic_flow import SemanticFlowNet
+    model = DoduoModel(DoduoNet(TinyBackbone(), candidate_ratio=0.1), mode_seeking=(2, 3))
+    assert model.net.mode_seeking == (2, 3)
+    with pytest.raises(ValueError, match="mode_seeking needs a Doduo network"):
+        DoduoModel(SemanticFlowNet(PatchPrior()), mode_seeking=(2, 3))
+    assert doduo.load().net.mode_seeking is None  # the default runs the paper's flow (the rule did not ship it)
+    assert doduo.load(refine=None, mode_seeking=(6, 8)).net.mode_seeking == (6, 8)  # opt-in, network alone too

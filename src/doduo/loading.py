@@ -53,14 +53,13 @@ def load_model(name_or_path: Optional[str] = None, device: str = "cpu", refine=_
 
 def load_as_default(weights: "str | Path", device: str = "cpu") -> CorrespondenceModel:
     """A weights file loaded the way ``doduo.load()`` ships its own network: refined by DIS at the default's
-    working size (``doduo.pretrained.DEFAULT_NETWORK_SIZE``), precision (``DEFAULT_PRECISION``) and mode seeking
-    (``DEFAULT_MODE_SEEKING``), with its test-time rotations
+    working size (``doduo.pretrained.DEFAULT_NETWORK_SIZE``) and precision (``DEFAULT_PRECISION``), with its test-time rotations
     (``DEFAULT_ROTATIONS``) and the shipped default's confidence calibration, which the rotation gate reads. For
     comparing candidate weights with the shipped ones on equal terms (a plain ``load_model(path, ...)`` gives a
     weights file the generic calibration)."""
-    from .pretrained import DEFAULT_MODE_SEEKING, DEFAULT_NETWORK_SIZE, DEFAULT_PRECISION, DEFAULT_ROTATIONS
+    from .pretrained import DEFAULT_NETWORK_SIZE, DEFAULT_PRECISION, DEFAULT_ROTATIONS
 
     model = load_model(str(weights), device=device, refine="dis", **DEFAULT_NETWORK_SIZE, **DEFAULT_PRECISION,
-                       **DEFAULT_ROTATIONS, mode_seeking=DEFAULT_MODE_SEEKING)
+                       **DEFAULT_ROTATIONS)
     model.calibration = shipped_calibration(f"{DEFAULT_MODEL}+dis")
     return model

@@ -45,7 +45,8 @@ class DoduoModel(CorrespondenceModel):
         frame_batch: how many target frames :meth:`match_frames` runs per batch.
         mode_seeking: ``(radius, steps)`` of mean shift from the network's soft-argmax flow to the nearest peak of
             its cost volume (:mod:`doduo.models.mode_seeking`; a Doduo network only), or None for the paper's flow
-            (the default here; ``doduo.load()`` sets ``doduo.pretrained.DEFAULT_MODE_SEEKING``).
+            (the default, also of ``doduo.load()``: radius 6 / 8 steps improved the selection set but failed three of
+            its shipping conditions, docs/training.md, "Mode seeking on the cost volume").
     """
 
     net: FlowNetwork

@@ -30,9 +30,6 @@ DEFAULT_ROTATIONS = {"test_rotations": 8, "rotation_gate": 0.2, "rotation_margin
 # in bfloat16 where it is native on the device (AVX512-BF16 / AMX CPUs, CUDA), float32 elsewhere; the prior, the
 # matching, the upsampler and DIS always float32
 DEFAULT_PRECISION = {"bf16": "auto"}
-# the default network's mode seeking (docs/training.md, "Mode seeking on the cost volume"): from the soft-argmax flow,
-# 8 mean-shift steps on the cost volume in a 13x13-cell window; refined and network alone
-DEFAULT_MODE_SEEKING = (6, 8)
 OFFICIAL_SOURCE = CacheFile(("doduo-official.pth", "doduo-official.ckpt", "doduo-official.safetensors", "doduo-official.bin"),
                             hub=HubSource(HUB_REPO))
 
@@ -79,9 +76,7 @@ def weights_file(name: str) -> Optional[Path]:
                 weights=DEFAULT_SOURCE, prior="dinov2_vits14", license="MIT", refine="dis",
                 refined_options=DEFAULT_NETWORK_SIZE | DEFAULT_PRECISION | DEFAULT_ROTATIONS)
 def build_default(device: str = "cpu", **options) -> DoduoModel:
-    """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates),
-    with its mode seeking (:data:`DEFAULT_MODE_SEEKING`; ``mode_seeking=None``: the paper's soft-argmax flow)."""
-    options.setdefault("mode_seeking", DEFAULT_MODE_SEEKING)
+    """The project's own model (``doduo train``: real video + synthetic motion; DINOv2 ViT-S/14 prior, 10 % candidates)."""
     path = DEFAULT_SOURCE.locate()
     if path is None:
         raise FileNotFoundError(f"the default weights {DEFAULT_SOURCE.path()} are missing from this installation; reinstall doduo")

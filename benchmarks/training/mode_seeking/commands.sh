@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Mode seeking on the cost volume (docs/training.md, "Mode seeking on the cost volume"; its rules written before each
 # scoring), as run on 2026-12-25: the candidates on the selection set (network alone), the selected ones as shipped
-# (score.py --rule network), then the shipping conditions for radius 6 / 8 steps, now the default's
-# (doduo.pretrained.DEFAULT_MODE_SEEKING): the calibration refitted, the project benchmarks, the applications.
+# (score.py --rule network), then the shipping conditions for radius 6 / 8 steps, run with it as the default's setting
+# (a DEFAULT_MODE_SEEKING = (6, 8) in doduo.pretrained, applied by build_default and load_as_default, commit
+# dba6c7f): the calibration refitted, the project benchmarks, the applications. Three conditions failed; not shipped.
 set -euo pipefail
 cd "$(dirname "$0")/../../.."
 D=benchmarks/training/mode_seeking
@@ -26,3 +27,6 @@ export OMP_NUM_THREADS=1
  doduo eval manipulation --task peg --episodes 30 --seed 10 --methods doduo --threads 1 --quiet --json $D/peg_seeds10-39.json \
      > $D/peg_seeds10-39.log 2>&1) &
 wait
+# not shipped (rotation and zoom, peg seeds 10-39 and the articulation hinge axis failed their bounds): the setting
+# and the shipped calibration restored
+git checkout -- src/doduo/weights/calibration/doduo+dis.json benchmarks/confidence/calibrate.json

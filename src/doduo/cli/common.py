@@ -137,12 +137,9 @@ def add_model_options(p: argparse.ArgumentParser, model_help: str = MODEL_HELP) 
     g.add_argument("--rotation-margin", type=unit_float, default=None, metavar="M",
                    help="with --test-rotations: a turned answer replaces the plain one only when its mean confidence "
                         f"is higher by more than M; default: the model's own ({margin} for doduo refined, else 0)")
-    from ..pretrained import DEFAULT_MODE_SEEKING
-
     g.add_argument("--mode-seeking", type=mode_seeking_arg, default=None, metavar="R,S|off",
-                   help="mean shift from the network's flow to the nearest peak of its cost volume: S steps in a window "
-                        "of radius R cells; off = the paper's soft-argmax flow; default: the model's own "
-                        f"({DEFAULT_MODE_SEEKING[0]},{DEFAULT_MODE_SEEKING[1]} for doduo, off otherwise)")
+                   help="a Doduo network's flow moved by S mean-shift steps to the nearest peak of its cost volume, in "
+                        "a window of radius R cells (e.g. 6,8); off = the paper's soft-argmax flow (the default)")
     g.add_argument("--refine", choices=("dis", "none"), default=None,
                    help="refine the flow with OpenCV DIS started from the model's flow (pixel precision); "
                         "none = the network's own flow; default: the model's own (dis for doduo, none otherwise)")
