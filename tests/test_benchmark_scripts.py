@@ -388,6 +388,9 @@ def test_mode_seeking_scripts_run(tmp_path):
     sel = json.loads((tmp_path / "sel.json").read_text())
     assert list(sel) == ["(3, 3, 'candidates')", "(3, 8, 'candidates')", "(6, 3, 'candidates')", "(6, 8, 'candidates')"]
     assert all(v["score"] > 0 for v in sel.values())
+    run("benchmarks/training/mode_seeking/select_mode_seeking.py", "--plain", "--weights", str(BUNDLED),
+        "--selection-pairs", "2", "--size", "64", "96", "--json", str(tmp_path / "plain.json"))
+    assert list(json.loads((tmp_path / "plain.json").read_text())) == ["None"]  # the paper's flow only
     common = ("--pairs", "1", "--selection-pairs", "2", "--size", "64", "96", "--small-object-pairs", "1")
     run("benchmarks/training/default_rotation/score.py", *common, "--json", str(tmp_path / "ref.json"))
     run("benchmarks/training/default_rotation/score.py", str(BUNDLED), *common, "--reference", str(tmp_path / "ref.json"),

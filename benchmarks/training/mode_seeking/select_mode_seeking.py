@@ -30,6 +30,7 @@ def main() -> None:
     ap.add_argument("--weights", default="doduo", help="weights file or model name (default: the shipped network)")
     ap.add_argument("--extended", action="store_true", help="the extension's candidates instead of the first six")
     ap.add_argument("--candidates", action="store_true", help="mean shift on the candidates' probabilities")
+    ap.add_argument("--plain", action="store_true", help="only the paper's flow (e.g. of a training snapshot, --weights)")
     ap.add_argument("--selection-pairs", type=int, default=None, help="fewer pairs (smoke runs; the rule uses the default)")
     ap.add_argument("--size", type=int, nargs=2, default=None, metavar=("H", "W"), help="another size (smoke runs)")
     args = ap.parse_args()
@@ -37,7 +38,8 @@ def main() -> None:
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}),
                           **({"size": tuple(args.size)} if args.size else {}))
     res = {}
-    for setting in ON_CANDIDATES if args.candidates else EXTENDED if args.extended else CANDIDATES:
+    chosen = (None,) if args.plain else ON_CANDIDATES if args.candidates else EXTENDED if args.extended else CANDIDATES
+    for setting in chosen:
         start = time.time()
         model = doduo.load(args.weights, refine=None)
         model.net.mode_seeking = setting
