@@ -7,7 +7,8 @@ import torch
 
 from doduo.conventions import coords_grid
 from doduo.models.doduo_net import DoduoNet
-from doduo.models.updater import LocalUpdater, check_updater, correlation_pyramid, local_correlation
+from doduo.models.local_correlation import correlation_pyramid, local_correlation
+from doduo.models.updater import LocalUpdater, check_updater
 from doduo.train.network import train_only
 from doduo.weights.meta import WeightsMeta
 from doduo.weights.network import network_for

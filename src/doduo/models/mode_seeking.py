@@ -4,7 +4,7 @@ The paper's flow is the expectation of the matching distribution over the whole 
 the peak drags it (on pure shifts the network's flow comes out shorter than the shift). Mean shift on the same
 cost corrects that without parameters: each step takes the softmax of the cost ``<f_src(p), f_dst(q)> / sqrt(C)``
 (the network's own temperature) over a ``(2r + 1)^2`` window of target positions around the current estimate
-(bilinearly sampled, :func:`doduo.models.updater.local_correlation`) and moves the estimate to the window's
+(bilinearly sampled, :func:`doduo.models.local_correlation.local_correlation`) and moves the estimate to the window's
 expectation. Outside the target the cost is 0, as in the updater's correlation.
 
 A second support, ``"candidates"`` (:func:`mode_seek_candidates`), runs the mean shift on the network's own
@@ -22,7 +22,7 @@ from typing import Optional
 import torch
 
 from ..conventions import coords_grid
-from .updater import correlation_pyramid, local_correlation, window_offsets
+from .local_correlation import correlation_pyramid, local_correlation, window_offsets
 
 
 def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor, radius: int, steps: int,

@@ -6,12 +6,8 @@ the way RAFT iterates: a few steps of a convolutional GRU, each reading the corr
 source's matching features with the target's around the current estimate (a pyramid of average-pooled
 target features, so the reach grows with each level) and adding a flow update.
 
-* Correlation (:func:`correlation_pyramid`, once per pair; :func:`local_correlation`, every step): for
-  source cell ``p`` and estimate ``p + f``, the dot
-  products ``<f_src(p), f_dst_l(p + f + d 2^l)> / sqrt(C)`` for offsets ``d`` in ``[-r, r]^2`` at each
-  level ``l`` (level ``l`` pools ``2^l x 2^l`` cells). Sampling is bilinear, ``align_corners=False``
-  (:mod:`doduo.conventions`): a flow-grid position ``x`` is ``(x + 0.5) / 2^l - 0.5`` at level ``l``, whose
-  own size normalizes it. Outside the target the features are zero.
+* Correlation: for source cell ``p`` and estimate ``p + f``, the cost in a ``(2r + 1)^2`` window around ``p + f`` on
+  each of ``L`` pooled levels of the target (:mod:`doduo.models.local_correlation`, where the conventions live).
 * The update head's last layer is zero-initialised, so a network given the updater starts with
   exactly the flow it had without one (training only moves away where it helps).
 * The estimate is detached before each lookup (as RAFT does): the update learns from the
@@ -22,10 +18,10 @@ Parameter names live under ``updater.``; the authors' keys are untouched.
 from __future__ import annotations
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
-from ..conventions import coords_grid, normalize_coords
+from ..conventions import coords_grid
+from .local_correlation import correlation_pyramid, local_correlation
 
 UPDATERS = ("none", "local")
 UPDATER_PREFIX = "updater."  # state-dict keys of the learned local update (DoduoNet.updater)
@@ -36,58 +32,6 @@ def check_updater(name: str) -> str:
     if name not in UPDATERS:
         raise ValueError(f"unknown updater {name!r}; choose one of {', '.join(UPDATERS)}")
     return name
-
-
-def window_offsets(radius: int, device=None, dtype=torch.float32) -> torch.Tensor:
-    """``[(2r + 1)^2, 2]`` offsets (x, y) of a window, row-major (``dy``, then ``dx``): :func:`local_correlation`'s order."""
-    d = torch.arange(-radius, radius + 1, device=device, dtype=dtype)
-    dy, dx = torch.meshgrid(d, d, indexing="ij")
-    return torch.stack([dx, dy], -1).reshape(-1, 2)
-
-
-def correlation_pyramid(f_src: torch.Tensor, f_dst: torch.Tensor, levels: int) -> list[torch.Tensor]:
-    """All-pairs correlation ``<f_src(p), f_dst(q)> / sqrt(C)``, pooled over ``q`` into ``levels`` maps.
-
-    Args:
-        f_src, f_dst: ``[B, C, h, w]`` and ``[B, C, hd, wd]`` matching features (the target's grid may differ).
-        levels: ``L``; cell ``j`` of level ``l`` averages target cells ``2^l j .. 2^l (j + 1) - 1``
-            (``ceil_mode``: an odd size keeps a last, narrower cell). Pooling the correlation is
-            correlating with pooled target features (both are linear).
-
-    Returns:
-        ``L`` maps ``[B h w, 1, hd_l, wd_l]``, source cells row-major.
-    """
-    b, c, h, w = f_src.shape
-    hd, wd = f_dst.shape[-2:]
-    corr = torch.einsum("bcn,bcm->bnm", f_src.flatten(2), f_dst.flatten(2)) / c ** 0.5  # [B, h w, hd wd]
-    out = [corr.reshape(b * h * w, 1, hd, wd)]
-    for _ in range(levels - 1):
-        out.append(F.avg_pool2d(out[-1], 2, ceil_mode=True))
-    return out
-
-
-def local_correlation(pyramid: list[torch.Tensor], target: torch.Tensor, radius: int) -> torch.Tensor:
-    """Each source cell's correlation with the target around its estimate.
-
-    Args:
-        pyramid: :func:`correlation_pyramid` of the pair.
-        target: ``[B, 2, h, w]`` estimated target positions (x, y) in flow-grid cells.
-        radius: ``r``; ``(2r + 1)^2`` offsets per level, one cell of that level apart (``2^l`` flow-grid cells).
-
-    Returns:
-        ``[B, L (2r+1)^2, h, w]``, level-major, then the window row-major (``dy``, then ``dx``).
-    """
-    b, _, h, w = target.shape
-    offsets = window_offsets(radius, target.device, target.dtype).view(1, 1, -1, 2)  # [1, 1, K, 2] (x, y)
-    pts0 = target.permute(0, 2, 3, 1).reshape(b * h * w, 1, 1, 2)  # [Bhw, 1, 1, 2] flow-grid cells
-    out = []
-    for level, corr in enumerate(pyramid):
-        scale = float(2 ** level)
-        pts = (pts0 + 0.5) / scale - 0.5 + offsets  # [Bhw, 1, K, 2] cells of this level
-        grid = normalize_coords(pts, *corr.shape[-2:])
-        s = F.grid_sample(corr, grid.to(corr.dtype), mode="bilinear", padding_mode="zeros", align_corners=False)
-        out.append(s.view(b, h, w, -1).permute(0, 3, 1, 2))  # [B, K, h, w]
-    return torch.cat(out, 1)
 
 
 class ConvGRU(nn.Module):
