@@ -9,6 +9,8 @@ D=benchmarks/training/default_updater
 PATH=.venv/bin:$PATH
 doduo train run configs/default_updater.yaml > /tmp/default_updater.log 2>&1 &  # stopped: kill -TERM at step 1596
 wait
+# resumed later in the session, at low priority beside the clean-clone CI run
+nice -n 19 doduo train run configs/default_updater.yaml --resume > /tmp/default_updater_resume.log 2>&1
 for s in 000500 001000; do
   OMP_NUM_THREADS=1 python benchmarks/training/mode_seeking/select_mode_seeking.py --plain \
       --weights runs/default_updater/snapshots/step_$s.safetensors --json $D/selection_step_$s.json > $D/selection_step_$s.log
@@ -16,3 +18,11 @@ done
 cp runs/default_updater/metrics.csv $D/metrics.csv
 cp runs/default_updater/config.yaml $D/config.resolved.yaml
 cp runs/default_updater/inputs.json $D/inputs.json
+# the rule's remaining candidates (step 1000 already fails its network-alone condition above), against the shipped
+# default's scores of benchmarks/training/mode_seeking/scores_6_8.json (same code for the shipped default, same host)
+R=benchmarks/training/mode_seeking/scores_6_8.json
+OMP_NUM_THREADS=1 python benchmarks/training/default_rotation/score.py --rule network --reference $R \
+    runs/default_updater/snapshots/step_002000.safetensors --json $D/scores_step_002000.json > $D/scores_step_002000.log 2>&1
+OMP_NUM_THREADS=2 python benchmarks/training/default_rotation/score.py --rule network --reference $R \
+    runs/default_updater/model.safetensors --json $D/scores_final.json > $D/scores_final.log 2>&1
+cp runs/default_updater/metrics.csv $D/metrics.csv
