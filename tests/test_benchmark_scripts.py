@@ -39,7 +39,7 @@ RUN = {
     "benchmarks/rotation/castle_by_angle.py": "test_castle_by_angle_runs",
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
-    "benchmarks/training/mode_seeking/select_mode_seeking.py": "test_mode_seeking_scripts_run",
+    "benchmarks/training/mode_seeking/select_mode_seeking.py": "test_mode_seeking_scripts_run (tests/test_mode_seeking_script.py)",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
@@ -378,24 +378,3 @@ def test_teacher_labels_runs(tmp_path):
     assert 0.0 <= r["by_confidence"]["0.9"]["object_labelled"] <= 1.0
     assert r["pixels"]["object"] >= 400 and r["pixels"]["background"] > 10 * r["pixels"]["object"]
     assert all(0.0 <= r[k] <= 1.0 for k in ("object_labelled", "background_labelled", "object_labels_within_2px"))
-
-
-def test_mode_seeking_scripts_run(tmp_path):
-    """select_mode_seeking.py scores its candidates (the paper's flow first); score.py reuses an earlier reference and
-    names the mode-seeking candidate."""
-    run("benchmarks/training/mode_seeking/select_mode_seeking.py", "--candidates", "--selection-pairs", "2",
-        "--size", "64", "96", "--json", str(tmp_path / "sel.json"))
-    sel = json.loads((tmp_path / "sel.json").read_text())
-    assert list(sel) == ["(3, 3, 'candidates')", "(3, 8, 'candidates')", "(6, 3, 'candidates')", "(6, 8, 'candidates')"]
-    assert all(v["score"] > 0 for v in sel.values())
-    run("benchmarks/training/mode_seeking/select_mode_seeking.py", "--plain", "--weights", str(BUNDLED),
-        "--selection-pairs", "2", "--size", "64", "96", "--json", str(tmp_path / "plain.json"))
-    assert list(json.loads((tmp_path / "plain.json").read_text())) == ["None"]  # the paper's flow only
-    common = ("--pairs", "1", "--selection-pairs", "2", "--size", "64", "96", "--small-object-pairs", "1")
-    run("benchmarks/training/default_rotation/score.py", *common, "--json", str(tmp_path / "ref.json"))
-    run("benchmarks/training/default_rotation/score.py", str(BUNDLED), *common, "--reference", str(tmp_path / "ref.json"),
-        "--mode-seeking", "2", "2", "candidates", "--rule", "network", "--json", str(tmp_path / "ms.json"))
-    ref, r = json.loads((tmp_path / "ref.json").read_text()), json.loads((tmp_path / "ms.json").read_text())
-    assert r["candidates"]["shipped"]["as_shipped"] == ref["candidates"]["shipped"]["as_shipped"]
-    cand = r["candidates"][f"{BUNDLED} + mode seeking 2,2 on the candidates"]
-    assert cand["mode_seeking"] == [2, 2, "candidates"]
