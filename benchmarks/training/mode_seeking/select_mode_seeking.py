@@ -39,9 +39,9 @@ def main() -> None:
                           **({"size": tuple(args.size)} if args.size else {}))
     res = {}
     chosen = (None,) if args.plain else ON_CANDIDATES if args.candidates else EXTENDED if args.extended else CANDIDATES
+    model = doduo.load(args.weights, refine=None)  # an inference setting: one model serves every candidate
     for setting in chosen:
         start = time.time()
-        model = doduo.load(args.weights, refine=None)
         model.net.mode_seeking = setting
         res[str(setting)] = selection_scores(model, sel)
         print(setting, {k: round(v, 4) for k, v in res[str(setting)].items()}, f"{time.time() - start:.0f}s", flush=True)
