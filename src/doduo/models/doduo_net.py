@@ -15,7 +15,7 @@ from torch import nn
 from ..conventions import coords_grid, upsample_flow
 from .encoder import CNNEncoder
 from .matching import check_ratio, match_candidates
-from .mode_seeking import check_mode_seeking, mode_seek, mode_seek_candidates
+from .mode_seeking import check_mode_seeking, seek_modes
 from .network import STRIDE, ImageState, NetOutput
 from .position import add_window_position
 from .updater import LocalUpdater, check_updater
@@ -121,13 +121,7 @@ class DoduoNet(nn.Module):
         out = flow_from_features(f_src, f_dst, sem_src, sem_dst, self.candidate_ratio, self.chunk_budget,
                                  upsample and not learned and not changed, widen_ties=self.widen_ties)
         if seek is not None:
-            radius, steps, support = seek
-            m = out.matching
-            if support == "candidates" and m.index is not None:
-                grid = coords_grid(1, *f_src.shape[-2:], f_src.device)[0].flatten(1).t()  # [h*w, 2]
-                out.flow_cells = mode_seek_candidates(grid[m.index], m.prob, out.flow_cells, radius, steps)
-            else:  # the cost volume's windows (also a network without a prior: every target is a candidate)
-                out.flow_cells = mode_seek(f_src, f_dst, out.flow_cells, radius, steps)  # [B, 2, h, w] cells
+            out.flow_cells = seek_modes(seek, f_src, f_dst, out.flow_cells, out.matching)  # [B, 2, h, w] cells
         if self.updater is not None:
             out.flow_cells = self.updater(f_src, f_dst, out.flow_cells)  # [B, 2, h, w] cells
         if changed and upsample and not learned:

@@ -23,6 +23,7 @@ import torch
 
 from ..conventions import coords_grid
 from .local_correlation import correlation_pyramid, local_correlation, window_offsets
+from .matching import Matching
 
 
 def mode_seek(f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor, radius: int, steps: int,
@@ -89,6 +90,20 @@ def mode_seek_candidates(position: torch.Tensor, prob: torch.Tensor, flow_cells:
 
 
 SUPPORTS = ("window", "candidates")
+
+
+def seek_modes(setting: tuple, f_src: torch.Tensor, f_dst: torch.Tensor, flow_cells: torch.Tensor,
+               matching: Matching) -> torch.Tensor:
+    """The mean shift ``setting`` (:func:`check_mode_seeking`'s form) asks for, from ``flow_cells`` [B, 2, h, w].
+
+    ``"candidates"`` runs on ``matching``'s candidate set; a network without a prior has none (every target is a
+    candidate), so it runs on the cost volume's windows, as ``"window"`` does.
+    """
+    radius, steps, support = setting
+    if support == "candidates" and matching.index is not None:
+        grid = coords_grid(1, *f_src.shape[-2:], f_src.device)[0].flatten(1).t()  # [h*w, 2] (x, y)
+        return mode_seek_candidates(grid[matching.index], matching.prob, flow_cells, radius, steps)
+    return mode_seek(f_src, f_dst, flow_cells, radius, steps)
 
 
 def check_mode_seeking(setting: Optional[tuple]) -> Optional[tuple[int, int, str]]:
