@@ -72,10 +72,14 @@ def test_overlay_writer_mp4_is_h264(tmp_path):
 PAGE = """<!doctype html><html><body><video id="v" muted playsinline src="{src}"></video><script>
 const v = document.getElementById('v');
 v.addEventListener('error', () => {{ document.title = 'error ' + (v.error ? v.error.code : '?'); }});
+const report = () => {{
+  document.title = ['ok', v.readyState, v.duration.toFixed(3), v.videoWidth, v.videoHeight, v.currentTime > 0].join(' ');
+}};
+// Playback runs on the media clock, not on headless Chromium's virtual time: report at the first
+// timeupdate past zero, and only fall back to a report (advanced false) after 4 s of virtual time.
+v.addEventListener('timeupdate', () => {{ if (v.currentTime > 0) report(); }});
 v.addEventListener('loadeddata', () => {{
-  v.play().then(() => setTimeout(() => {{
-    document.title = ['ok', v.readyState, v.duration.toFixed(3), v.videoWidth, v.videoHeight, v.currentTime > 0].join(' ');
-  }}, 400), e => {{ document.title = 'noplay ' + e.name; }});
+  v.play().then(() => setTimeout(report, 4000), e => {{ document.title = 'noplay ' + e.name; }});
 }});
 </script></body></html>"""
 
@@ -87,7 +91,7 @@ def _chromium_title(page: Path) -> str:
         out = subprocess.run(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
              "--disable-component-update", "--no-first-run", "--mute-audio", "--autoplay-policy=no-user-gesture-required",
-             f"--user-data-dir={profile}", "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
+             f"--user-data-dir={profile}", "--virtual-time-budget=8000", "--dump-dom", page.as_uri()],
             capture_output=True, text=True, timeout=120)
     finally:
         shutil.rmtree(profile, ignore_errors=True)
