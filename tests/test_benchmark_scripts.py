@@ -10,10 +10,11 @@ from pathlib import Path
 
 import pytest
 
+from doduo.pretrained import bundled_weights
 from script_modules import OPENCV_DATA, ROOT, VTEST, run, script_module
 
 ALOE = OPENCV_DATA / "aloeL.jpg"
-BUNDLED = ROOT / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
+BUNDLED = bundled_weights()
 
 # scripts run by a test of this file (or another one, named)
 RUN = {

@@ -2,16 +2,16 @@
 labels of a real pair, on a known shift of a photograph."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from doduo.pretrained import bundled_weights
 from doduo.train.config import load_config
 from doduo.train.distill import Teacher
 
-BUNDLED = Path(__file__).parents[1] / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
+BUNDLED = bundled_weights()
 
 
 def shifted_pair(dx: int, dy: int, size=(192, 256)) -> tuple[torch.Tensor, torch.Tensor]:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 from doduo.models.doduo_net import DoduoNet
+from doduo.pretrained import bundled_weights
 from doduo.train import Trainer, load_config
 from fakes import TinyBackbone
 
@@ -115,9 +116,7 @@ def test_export_a_snapshot_with_the_steps_before_it(data, tmp_path):
 def test_mixed_run_with_distillation(data):
     """``loss.distill``: real video batches also learn the teacher's consistent flow (the shipped weights,
     refined); the term is logged on real batches only, with the share of labelled pixels."""
-    from pathlib import Path
-
-    bundled = Path(__file__).parents[1] / "src" / "doduo" / "weights" / "doduo_dinov2s14.safetensors"
+    bundled = bundled_weights()
     rows, before, net = _run(data, "distill", "cpu", "none", extra=("loss.distill=1.0", f"loss.teacher={bundled}"))
     _check(rows, before, net, data, "distill")
     real = [r for r in rows if float(r["synthetic"]) == 0.0]
