@@ -10,7 +10,7 @@ D=benchmarks/training/default_updater_small
 PATH=.venv/bin:$PATH
 R=benchmarks/training/mode_seeking/scores_6_8.json
 doduo train run configs/default_updater_small.yaml > /tmp/default_updater_small.log 2>&1
-for s in 000500 001000; do
+for s in 000500 001000; do  # scored while the run went on (as each snapshot appeared)
   OMP_NUM_THREADS=1 python benchmarks/training/default_rotation/score.py --rule network --reference $R \
       runs/default_updater_small/snapshots/step_$s.safetensors --json $D/scores_step_$s.json > $D/scores_step_$s.log 2>&1
 done
