@@ -123,3 +123,9 @@ def test_mixed_run_with_distillation(data):
     assert real and all(math.isfinite(float(r["distill_loss"])) and float(r["distill_loss"]) > 0 for r in real)
     assert all(0.0 < float(r["distill_labelled"]) <= 1.0 for r in real)  # share of labelled pixels (tiny crops of a blurred texture: 18-62 %)
     assert all(r["distill_loss"] == "" for r in rows if float(r["synthetic"]) == 1.0)
+
+
+def test_mixed_run_with_surface_balance(data):
+    """``loss.surface_balance``: synthetic batches weigh each surface equally (small layers included)."""
+    rows, before, net = _run(data, "balance", "cpu", "none", extra=("loss.surface_balance=1.0", "synthetic.small_layers=1.0"))
+    _check(rows, before, net, data, "balance")

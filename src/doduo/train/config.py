@@ -98,6 +98,7 @@ class LossConfig:
     distill: float = 0.0  # the same loss on real video batches, towards a frozen teacher's consistent flow (doduo.train.distill)
     teacher: Optional[str] = None  # the teacher's weights file (refined by DIS at the default's size); None = model.init
     distill_round_trip: float = 2.0  # a teacher pixel is a label when its forward-backward round trip misses by <= this (px)
+    surface_balance: float = 0.0  # synthetic flow loss: 0 = mean over pixels, 1 = each surface an equal share (losses.surface_weights)
 
 
 @dataclass
@@ -239,6 +240,8 @@ def validate(cfg: TrainConfig) -> TrainConfig:
         raise ValueError(f"loss.distill must be >= 0, got {cfg.loss.distill}")
     if cfg.loss.distill > 0 and not (cfg.loss.teacher or cfg.model.init):
         raise ValueError("loss.distill needs a teacher: set loss.teacher (a weights file) or model.init")
+    if not 0.0 <= cfg.loss.surface_balance <= 1.0:
+        raise ValueError(f"loss.surface_balance must be in [0, 1] (0: mean over pixels), got {cfg.loss.surface_balance}")
     if not cfg.loss.distill_round_trip > 0:
         raise ValueError(f"loss.distill_round_trip must be > 0 pixels, got {cfg.loss.distill_round_trip}")
     r = cfg.model.candidate_ratio

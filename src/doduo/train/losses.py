@@ -13,7 +13,7 @@ Masked means divide by ``mask.sum() + 1e-8`` as the authors' code does, so an em
 """
 from __future__ import annotations
 
-from typing import Iterator
+from typing import Iterator, Optional
 
 import torch
 import torch.nn.functional as F
@@ -142,8 +142,42 @@ def smoothness_loss(flow: torch.Tensor, segs: torch.Tensor) -> torch.Tensor:
     return total / 4.0
 
 
+def surface_weights(surface: torch.Tensor, valid: torch.Tensor, balance: float, stride: int = 8) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per-pixel weights that give each surface of a synthetic pair an equal share of the flow loss.
+
+    A pixel of a surface with ``n`` valid pixels, in a pair with ``N`` valid pixels over ``S`` surfaces, weighs
+    ``N / (S n)`` (mean 1 over the valid pixels), mixed with the plain mean: ``(1 - balance) + balance N / (S n)``.
+    So a small layer that moved far counts as much as the background, not by its area.
+
+    Args:
+        surface: ``[B, H, W]`` integer surface ids (0 background, k layer k: :class:`doduo.train.synthetic.SyntheticPair`).
+        valid: ``[B, H, W]`` bool.
+        balance: in [0, 1]; 0 gives weights 1.
+        stride: the flow grid's stride.
+
+    Returns:
+        ``([B, H, W], [B, H // stride, W // stride])``: pixel weights (0 where not valid) and cell weights (the mean
+        of a cell's valid pixels' weights; 1 where none is valid).
+    """
+    b = surface.shape[0]
+    ok = valid.bool()
+    n_ids = int(surface.max()) + 1 if surface.numel() else 1
+    ids = surface.long() + n_ids * torch.arange(b, device=surface.device).view(b, 1, 1)  # [B, H, W] unique per pair
+    counts = torch.bincount(ids[ok], minlength=b * n_ids).view(b, n_ids).float()  # [B, S_max] valid pixels per surface
+    present = (counts > 0).sum(1).clamp(min=1).float()  # [B]
+    per_id = counts.sum(1, keepdim=True) / (present[:, None] * counts.clamp(min=1))  # [B, S_max]
+    balanced = per_id.flatten()[ids]  # [B, H, W]
+    w = ((1 - balance) + balance * balanced) * ok  # [B, H, W]
+    h, wd = surface.shape[1] // stride, surface.shape[2] // stride
+    pooled = F.avg_pool2d(w[:, None, :h * stride, :wd * stride], stride)[:, 0]  # [B, h, w]
+    share = F.avg_pool2d(ok[:, None, :h * stride, :wd * stride].float(), stride)[:, 0]  # [B, h, w]
+    cells = torch.where(share > 0, pooled / share.clamp(min=1e-8), torch.ones_like(pooled))
+    return w, cells
+
+
 def flow_loss(flow: torch.Tensor, flow_cells: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor,
-              gt_cells: torch.Tensor, valid_cells: torch.Tensor, stride: int = 8) -> torch.Tensor:
+              gt_cells: torch.Tensor, valid_cells: torch.Tensor, stride: int = 8,
+              weights: Optional[tuple[torch.Tensor, torch.Tensor]] = None) -> torch.Tensor:
     """Supervised robust end-point error (synthetic pairs): full resolution + the 1/8 grid, in pixels.
 
     ``psi(|flow - gt|)`` (the Charbonnier penalty on the EPE) averaged over valid pixels, plus the same on
@@ -152,6 +186,7 @@ def flow_loss(flow: torch.Tensor, flow_cells: torch.Tensor, gt: torch.Tensor, va
     Args:
         flow: ``[B, 2, H, W]`` predicted flow (pixels); gt: the exact flow, same shape; valid: ``[B, H, W]``.
         flow_cells: ``[B, 2, h, w]`` predicted 1/8 flow (grid cells); gt_cells, valid_cells: its truth and mask.
+        weights: optional ``([B, H, W], [B, h, w])`` pixel and cell weights (:func:`surface_weights`): weighted means.
 
     Returns:
         ``[B]`` loss per pair.
@@ -161,4 +196,6 @@ def flow_loss(flow: torch.Tensor, flow_cells: torch.Tensor, gt: torch.Tensor, va
 
     sq = (flow - gt).square().sum(1)  # [B, H, W]
     sq_cells = ((flow_cells - gt_cells) * stride).square().sum(1)  # [B, h, w]
-    return masked_mean(psi_of_epe(sq), valid.float()) + masked_mean(psi_of_epe(sq_cells), valid_cells.float())
+    w, w_cells = weights if weights is not None else (1.0, 1.0)
+    return (masked_mean(psi_of_epe(sq), valid.float() * w)
+            + masked_mean(psi_of_epe(sq_cells), valid_cells.float() * w_cells))

@@ -61,6 +61,7 @@ def pair_to_item(p: SyntheticPair, index: int) -> dict:
         "valid": torch.from_numpy(p.valid),  # [H, W] bool
         "flow_cells": torch.from_numpy(cells).permute(2, 0, 1).contiguous(),  # [2, h, w] grid cells
         "valid_cells": torch.from_numpy(cells_ok),  # [h, w] bool
+        "surface": torch.from_numpy(p.surface if p.surface is not None else np.zeros(p.valid.shape, np.int32)).long(),  # [H, W]
         "index": int(index),
     }
 

@@ -35,7 +35,7 @@ from .release import save_trained_weights
 from .features import SemanticProvider
 from .run_log import MetricsLog
 from .motion import moving_masks_batch
-from .losses import flow_loss
+from .losses import flow_loss, surface_weights
 from .objective import compute_losses
 from .run_folder import check_run_folder, start_run_folder
 from .schedule import lr_factor
@@ -166,8 +166,10 @@ class Trainer:
         with self._autocast():
             out = model(src, dst, sem_src=None if tok is None else tok[:b], sem_dst=None if tok is None else tok[b:])
         gt, valid = batch["flow"].to(dev), batch["valid"].to(dev)  # [B, 2, H, W], [B, H, W]
+        balance = self.cfg.loss.surface_balance
+        weights = surface_weights(batch["surface"].to(dev), valid, balance) if balance > 0 else None  # [B, H, W], [B, h, w]
         loss = flow_loss(out.flow.float(), out.flow_cells.float(), gt, valid, batch["flow_cells"].to(dev),
-                         batch["valid_cells"].to(dev)).mean()
+                         batch["valid_cells"].to(dev), weights=weights).mean()
         with torch.no_grad():
             epe = ((out.flow.float() - gt).norm(dim=1) * valid).sum() / valid.sum().clamp(min=1)
         return {"loss": self.cfg.loss.flow * loss, "flow_loss": loss.detach(), "flow_epe": epe,
