@@ -41,6 +41,7 @@ RUN = {
     "benchmarks/segment_coverage/segment_coverage.py": "test_segment_coverage_runs",
     "benchmarks/training/default_rotation/score.py": "test_wide_motion_score_runs",
     "benchmarks/training/mode_seeking/select_mode_seeking.py": "test_mode_seeking_scripts_run (tests/test_mode_seeking_script.py)",
+    "benchmarks/training/cost_scale/select_cost_scale.py": "test_cost_scale_script_runs (tests/test_cost_scale_script.py)",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",

@@ -35,9 +35,11 @@ def main() -> None:
     ap.add_argument("--weights", default="doduo", help="weights file or model name (default: the shipped network)")
     ap.add_argument("--scales", type=float, nargs="+", default=list(CANDIDATES))
     ap.add_argument("--selection-pairs", type=int, default=None, help="fewer pairs (smoke runs; the rule uses the default)")
+    ap.add_argument("--size", type=int, nargs=2, default=None, metavar=("H", "W"), help="another size (smoke runs)")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}))
+    sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}),
+                          **({"size": tuple(args.size)} if args.size else {}))
     res = {}
     for k in args.scales:
         start = time.time()
