@@ -14,7 +14,7 @@ from pathlib import Path
 import torch
 
 import doduo
-from doduo.train.validate import selection_pairs, selection_scores
+from doduo.train.validate import SELECTION_PAIRS, SELECTION_SIZE, selection_pairs, selection_scores
 
 CANDIDATES = (1.0, 1.5, 2.0, 3.0, 4.0)  # k; 1: the paper's temperature 1/sqrt(C)
 
@@ -34,12 +34,11 @@ def main() -> None:
     ap.add_argument("--json", required=True)
     ap.add_argument("--weights", default="doduo", help="weights file or model name (default: the shipped network)")
     ap.add_argument("--scales", type=float, nargs="+", default=list(CANDIDATES))
-    ap.add_argument("--selection-pairs", type=int, default=None, help="fewer pairs (smoke runs; the rule uses the default)")
-    ap.add_argument("--size", type=int, nargs=2, default=None, metavar=("H", "W"), help="another size (smoke runs)")
+    ap.add_argument("--selection-pairs", type=int, default=SELECTION_PAIRS, help="the rule's: the default; fewer for smoke runs")
+    ap.add_argument("--size", type=int, nargs=2, default=list(SELECTION_SIZE), metavar=("H", "W"), help="the rule's: the default")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}),
-                          **({"size": tuple(args.size)} if args.size else {}))
+    sel = selection_pairs(n=args.selection_pairs, size=tuple(args.size))
     res = {}
     for k in args.scales:
         start = time.time()
