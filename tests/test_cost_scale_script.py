@@ -27,6 +27,8 @@ def test_cost_scale_wrapper_is_the_network_at_one_and_sharper_above():
     with torch.no_grad():
         probe = [float(m.net(x, y).prob_max.mean()) for m in (plain, four)]
     assert probe[1] > probe[0]
+    mod.scaled_matching(four.net, 1.0)  # the script reuses one model: a new k replaces the last, it does not stack
+    assert torch.equal(four.predict(a, b).flow, p.flow)
 
 
 def test_cost_scale_script_runs(tmp_path):

@@ -2,7 +2,6 @@
 labels of a real pair, on a known shift of a photograph."""
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 import torch

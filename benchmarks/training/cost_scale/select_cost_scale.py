@@ -40,10 +40,10 @@ def main() -> None:
     torch.set_num_threads(1)
     sel = selection_pairs(n=args.selection_pairs, size=tuple(args.size))
     res = {}
+    model = doduo.load(args.weights, refine=None)  # an inference setting: one model serves every k
     for k in args.scales:
         start = time.time()
-        model = doduo.load(args.weights, refine=None)
-        scaled_matching(model.net, k)
+        scaled_matching(model.net, k)  # wraps the class's method, so each k replaces the last
         res[str(k)] = selection_scores(model, sel)
         print(k, {n: round(v, 4) for n, v in res[str(k)].items()}, f"{time.time() - start:.0f}s", flush=True)
     Path(args.json).write_text(json.dumps(res, indent=1))
