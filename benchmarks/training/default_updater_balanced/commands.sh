@@ -21,3 +21,16 @@ for run in default_updater_balanced default_updater_balanced_full; do
   cp runs/$run/config.yaml $D/config$suffix.resolved.yaml
   cp runs/$run/inputs.json $D/inputs$suffix.json
 done
+# the second continuation (configs/default_updater_balanced_long.yaml, its rule written before the run): the run,
+# its step-500 and step-1000 snapshots scored while it went on (one thread), its final weights after it
+run=default_updater_balanced_long
+doduo train run configs/$run.yaml > /tmp/$run.log 2>&1
+for step in 000500 001000; do
+  OMP_NUM_THREADS=1 python benchmarks/training/default_rotation/score.py --rule network --reference $R \
+      runs/$run/snapshots/step_$step.safetensors --json $D/scores_long_step_$step.json > $D/scores_long_step_$step.log 2>&1
+done
+OMP_NUM_THREADS=2 python benchmarks/training/default_rotation/score.py --rule network --reference $R \
+    runs/$run/model.safetensors --json $D/scores_long_final.json > $D/scores_long_final.log 2>&1
+cp runs/$run/metrics.csv $D/metrics_long.csv
+cp runs/$run/config.yaml $D/config_long.resolved.yaml
+cp runs/$run/inputs.json $D/inputs_long.json
