@@ -5,6 +5,8 @@ of the default (e.g. its refinement stage) or of a library function a script cal
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -93,6 +95,18 @@ def test_bench_speed_runs_and_reports_ratios(tmp_path):
     assert set(kinds) == {"default", "dis"} and all(r["seconds"] > 0 and r["peak_rss_mb"] > 0 for r in kinds.values())
     ratio = kinds["default"]["seconds"] / kinds["dis"]["seconds"]
     assert f"{ratio:.1f}×" in res.stdout and "| 64x96 |" in out.with_suffix(".md").read_text()
+
+
+def test_bench_speed_runs_from_a_relative_interpreter(tmp_path):
+    """``PATH=.venv/bin:$PATH python ...`` gives a relative sys.executable; the children (run in the script's own
+    folder) must still find it."""
+    bin_dir, python = os.path.split(sys.executable)
+    path = os.pathsep.join([os.path.relpath(bin_dir, ROOT), os.environ.get("PATH", "")])
+    out = subprocess.run([python, "benchmarks/performance/bench_speed.py", "--sizes", "32x48", "--rounds", "1",
+                          "--threads", "1", "--contenders", "dis", "--json", str(tmp_path / "s.json")],
+                         capture_output=True, text=True, cwd=ROOT, timeout=300, env={**os.environ, "PATH": path})
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads((tmp_path / "s.json").read_text())["results"][0]["seconds"] > 0
 
 
 @pytest.mark.slow  # about a minute: it decodes the whole clip

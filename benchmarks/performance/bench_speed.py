@@ -84,7 +84,9 @@ def child(kind: str, h: int, w: int, threads: int) -> dict:
 
 def measure(kind: str, size: str, threads: int) -> dict:
     """:func:`child` in a fresh process."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", kind, size, "--threads", str(threads)]
+    # the interpreter made absolute, not resolved (a venv's python is a link): the child runs in HERE, and a
+    # relative sys.executable (python found through a relative PATH entry, e.g. PATH=.venv/bin) would not be found
+    cmd = [os.path.abspath(sys.executable), str(Path(__file__).resolve()), "--child", kind, size, "--threads", str(threads)]
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=HERE, env={**os.environ, "PYTHONWARNINGS": "ignore"})
     if out.returncode:
         raise RuntimeError(f"{kind} at {size} failed:\n{out.stderr[-2000:]}")
