@@ -373,11 +373,25 @@ def test_castle_by_angle_needs_a_turning_camera():
 def test_card_checks_measure_the_shipped_figures(tmp_path):
     from test_default_model import IDENTITY_MEAN, SHIFT_WITHIN_1
 
-    run("benchmarks/training/card_checks.py", "--json", str(tmp_path / "c.json"))
+    res = run("benchmarks/training/card_checks.py", "--json", str(tmp_path / "c.json"), "--require")
     (r,) = json.loads((tmp_path / "c.json").read_text()).values()
+    assert r["fails"] == [] and "passes the model card's sanity checks" in res.stdout
     assert abs(r["network_alone"]["identity_mean_px"] - IDENTITY_MEAN) < 0.02
     assert abs(r["network_alone"]["shift_within_1_worst"] - SHIFT_WITHIN_1) < 0.01
     assert r["as_shipped"]["identity_within_1"] >= 0.95 and r["as_shipped"]["static_drift_max_px"] < 2.0
+
+
+def test_card_checks_name_each_broken_bound():
+    cc = script_module("benchmarks/training/card_checks.py", "card_checks")
+    net = {"identity_mean_px": 1.5, "identity_within_1": 0.5, "shift_within_1_worst": 0.45, "static_drift_max_px": 1.3,
+           "motorcycle_160_epe_px": 9.6}
+    ship = {"identity_mean_px": 0.0, "identity_within_1": 1.0, "shift_within_1_worst": 0.99, "static_drift_max_px": 0.05,
+            "motorcycle_160_epe_px": 3.7}
+    assert cc.failures({"network_alone": net, "as_shipped": ship}) == []
+    broken = cc.failures({"network_alone": {**net, "identity_mean_px": 2.051, "static_drift_max_px": 2.87},
+                          "as_shipped": {**ship, "shift_within_1_worst": 0.5}})
+    assert len(broken) == 3 and "identical pair mean" in broken[0] and "2.051" in broken[0]
+    assert "static drift" in broken[1] and broken[2].startswith("as shipped: 8-px shift")
 
 
 def test_small_objects_runs(tmp_path):

@@ -38,6 +38,9 @@ EPE_MOTORCYCLE_160, EPE_MOTORCYCLE_160_BOUND = 9.62, 9.9  # network: Motorcycle 
 # the default model (network + DIS refinement), measured: identity 0.0 px (100 % within 1 px), the 8-px
 # shifts 99.8 / 99.1 % within 1 px, static drift <= 0.05 px, Motorcycle at 160x240 3.73 px
 REFINED_EPE_MOTORCYCLE_160, REFINED_EPE_MOTORCYCLE_160_BOUND = 3.73, 4.2
+# the issue's sanity targets (issue 12), for both: the default's identical pair and 8-px shifts, any static drift
+REFINED_IDENTITY_MEAN_BOUND, REFINED_IDENTITY_WITHIN_1_BOUND, REFINED_SHIFT_WITHIN_1_BOUND = 0.5, 0.95, 0.90
+STATIC_DRIFT_BOUND = 2.0
 VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")
 
 
@@ -130,7 +133,7 @@ def test_identical_pair_regression(network):
 
 def test_identical_pair_gives_zero_flow(model):
     mag = identity_flow(model)
-    assert mag.mean() < 0.5 and (mag < 1.0).mean() >= 0.95
+    assert mag.mean() < REFINED_IDENTITY_MEAN_BOUND and (mag < 1.0).mean() >= REFINED_IDENTITY_WITHIN_1_BOUND
 
 
 @pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
@@ -140,17 +143,17 @@ def test_eight_pixel_shift_regression(network, dx, dy):
 
 @pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
 def test_eight_pixel_shift_is_recovered(model, dx, dy):
-    assert (shift_errors(model, dx, dy) < 1.0).mean() >= 0.90
+    assert (shift_errors(model, dx, dy) < 1.0).mean() >= REFINED_SHIFT_WITHIN_1_BOUND
 
 
 @pytest.mark.parametrize("dx, dy", [(8, 0), (0, -8)])
 def test_eight_pixel_shift_is_recovered_in_the_other_precision(other_precision, dx, dy):
-    assert (shift_errors(other_precision, dx, dy) < 1.0).mean() >= 0.90
+    assert (shift_errors(other_precision, dx, dy) < 1.0).mean() >= REFINED_SHIFT_WITHIN_1_BOUND
 
 
 def test_identical_pair_gives_zero_flow_in_the_other_precision(other_precision):
     mag = identity_flow(other_precision)
-    assert mag.mean() < 0.5 and (mag < 1.0).mean() >= 0.95
+    assert mag.mean() < REFINED_IDENTITY_MEAN_BOUND and (mag < 1.0).mean() >= REFINED_IDENTITY_WITHIN_1_BOUND
 
 
 needs_vtest = pytest.mark.skipif(not VTEST.is_file(), reason="opencv-doc's vtest.avi not installed (scripts/setup.sh installs it)")
@@ -159,7 +162,7 @@ needs_vtest = pytest.mark.skipif(not VTEST.is_file(), reason="opencv-doc's vtest
 @needs_vtest
 @pytest.mark.parametrize("which", ["model", "network"])
 def test_grid_on_a_static_camera_stays_put(which, request):
-    assert max(static_drifts(request.getfixturevalue(which))) < 2.0  # the issue's target (network: STATIC_DRIFT)
+    assert max(static_drifts(request.getfixturevalue(which))) < STATIC_DRIFT_BOUND  # network measured: STATIC_DRIFT
 
 
 def test_motorcycle_accuracy_at_small_size(model, network):
