@@ -46,6 +46,7 @@ RUN = {
     "benchmarks/training/cost_scale/select_cost_scale.py": "test_cost_scale_script_runs (tests/test_cost_scale_script.py)",
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
+    "benchmarks/training/default_updater_still/near_zero.py": "test_near_zero_runs",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
     "benchmarks/performance/bf16_features.py": "test_bf16_features_runs (tests/test_bf16_features_script.py)",
     "benchmarks/training/default_distill_long/teacher_labels.py": "test_teacher_labels_runs",
@@ -392,6 +393,16 @@ def test_card_checks_name_each_broken_bound():
                           "as_shipped": {**ship, "shift_within_1_worst": 0.5}})
     assert len(broken) == 3 and "identical pair mean" in broken[0] and "2.051" in broken[0]
     assert "static drift" in broken[1] and broken[2].startswith("as shipped: 8-px shift")
+
+
+def test_near_zero_runs(tmp_path):
+    from test_default_model import IDENTITY_MEAN
+
+    run("benchmarks/training/default_updater_still/near_zero.py", str(bundled_weights()), "--json", str(tmp_path / "z.json"))
+    (r,) = json.loads((tmp_path / "z.json").read_text()).values()
+    assert set(r) == {"identical", "gain 0.85", "noise 4", "blur 3x3"}
+    assert all(v["with_updater"] == v["without_updater"] for v in r.values())  # the shipped network has no updater
+    assert abs(r["identical"]["without_updater"]["mean_px"] - IDENTITY_MEAN) < 0.02
 
 
 def test_small_objects_runs(tmp_path):
