@@ -58,6 +58,24 @@ def test_updater_starts_as_the_identity_and_learns():
     assert r.head[-1].weight.grad.abs().sum() > 0  # the zero layer gets a gradient, so training moves it
 
 
+def test_min_update_keeps_the_given_flow_where_the_update_is_short():
+    """The head's bias set to a constant update of (0.3, 0.4) cells a step: two steps move every cell by 1.0 cell, kept
+    at a gate of 0.99 and dropped whole at 1.01."""
+    torch.manual_seed(0)
+    r = LocalUpdater(channels=16, iterations=2)
+    with torch.no_grad():
+        r.head[-1].bias.copy_(torch.tensor([0.3, 0.4]))
+    f1, f2, flow = torch.randn(1, 16, 6, 8), torch.randn(1, 16, 6, 8), torch.randn(1, 2, 6, 8)
+    moved = flow + torch.tensor([0.6, 0.8]).view(1, 2, 1, 1)
+    assert torch.allclose(r(f1, f2, flow), moved, atol=1e-6)
+    r.min_update = 0.99
+    assert torch.allclose(r(f1, f2, flow), moved, atol=1e-6)
+    r.min_update = 1.01
+    assert torch.equal(r(f1, f2, flow), flow)
+    with pytest.raises(ValueError, match="min_update"):
+        LocalUpdater(channels=16, min_update=-1)
+
+
 def test_updater_corrects_a_shift_once_trained_a_little():
     """A few steps on one pair of shifted random features move a zero flow towards the shift (values, not shapes)."""
     f, g = shifted_pair(2, 1, c=16)

@@ -12,6 +12,9 @@ target features, so the reach grows with each level) and adding a flow update.
   exactly the flow it had without one (training only moves away where it helps).
 * The estimate is detached before each lookup (as RAFT does): the update learns from the
   correlation it reads, not through the sampling positions.
+* ``min_update`` (an inference setting, 0 = off): a cell whose whole update is shorter than this many cells
+  keeps the flow it was given, so the update's error floor near zero motion is not added where it corrects
+  nothing (docs/training.md, "Gating the local update").
 
 Parameter names live under ``updater.``; the authors' keys are untouched.
 """
@@ -58,12 +61,15 @@ class LocalUpdater(nn.Module):
         levels: pyramid levels of the target features (reach ``r 2^(L-1)`` cells).
         hidden: GRU state channels.
         iterations: update steps.
+        min_update: cells whose whole update is shorter than this (in cells) keep their flow; 0: every update kept.
     """
 
     def __init__(self, channels: int = 128, radius: int = 3, levels: int = 3, hidden: int = 96,
-                 iterations: int = 4):
+                 iterations: int = 4, min_update: float = 0.0):
         super().__init__()
-        self.radius, self.levels, self.iterations = radius, levels, iterations
+        if min_update < 0:
+            raise ValueError(f"min_update must be >= 0 cells, got {min_update}")
+        self.radius, self.levels, self.iterations, self.min_update = radius, levels, iterations, float(min_update)
         k = levels * (2 * radius + 1) ** 2
         self.corr_enc = nn.Sequential(nn.Conv2d(k, 96, 1), nn.ReLU(), nn.Conv2d(96, 64, 3, padding=1), nn.ReLU())
         self.flow_enc = nn.Sequential(nn.Conv2d(2, 32, 7, padding=3), nn.ReLU(), nn.Conv2d(32, 32, 3, padding=1), nn.ReLU())
@@ -86,4 +92,7 @@ class LocalUpdater(nn.Module):
             x = torch.cat([self.corr_enc(corr.to(f_src.dtype)), self.flow_enc(flow.to(f_src.dtype)), ctx], 1)
             state = self.gru(state, x)
             flow = flow + self.head(state).to(flow.dtype)  # [B, 2, h, w]
+        if self.min_update > 0:
+            small = (flow - flow_cells).norm(dim=1, keepdim=True) < self.min_update  # [B, 1, h, w]
+            flow = torch.where(small, flow_cells, flow)
         return flow
