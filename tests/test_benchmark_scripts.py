@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+import doduo
 from doduo.pretrained import bundled_weights
 from script_modules import OPENCV_DATA, ROOT, VTEST, run, script_module
 
@@ -47,6 +48,7 @@ RUN = {
     "benchmarks/training/plot_curve.py": "test_plots_of_committed_results",
     "benchmarks/training/card_checks.py": "test_card_checks_measure_the_shipped_figures",
     "benchmarks/training/default_updater_still/near_zero.py": "test_near_zero_runs",
+    "benchmarks/training/updater_gate/select_updater_gate.py": "test_select_updater_gate_runs",
     "benchmarks/training/small_objects.py": "test_small_objects_runs",
     "benchmarks/performance/bf16_features.py": "test_bf16_features_runs (tests/test_bf16_features_script.py)",
     "benchmarks/training/default_distill_long/teacher_labels.py": "test_teacher_labels_runs",
@@ -403,6 +405,30 @@ def test_near_zero_runs(tmp_path):
     assert set(r) == {"identical", "gain 0.85", "noise 4", "blur 3x3"}
     assert all(v["with_updater"] == v["without_updater"] for v in r.values())  # the shipped network has no updater
     assert abs(r["identical"]["without_updater"]["mean_px"] - IDENTITY_MEAN) < 0.02
+
+
+@pytest.mark.slow  # about a minute: the model card's checks (card_checks.py) once more, and two models loaded
+def test_select_updater_gate_runs(tmp_path):
+    """The shipped network given an untrained updater (the identity: its last layer is zero) scores as the shipped
+    network at any gate; weights without an updater are refused."""
+    from doduo.models.updater import LocalUpdater
+    from doduo.weights import read_weights, write_weights
+    from test_default_model import IDENTITY_MEAN
+
+    sd, meta = read_weights(bundled_weights())
+    weights = tmp_path / "identity_updater.safetensors"
+    write_weights(weights, {**sd, **{f"updater.{k}": v for k, v in LocalUpdater().state_dict().items()}},
+                  meta.replace(updater="local"))
+    out = tmp_path / "g.json"
+    run("benchmarks/training/updater_gate/select_updater_gate.py", str(weights), "--gates", "0.5", "--reference",
+        "benchmarks/training/mode_seeking/scores_6_8.json", "--selection-pairs", "2", "--pairs", "1",
+        "--small-object-pairs", "1", "--json", str(out))
+    r = json.loads(out.read_text())["candidates"][f"{weights} gate 0.5"]
+    assert r["min_update"] == 0.5 and r["fails"] == []
+    assert abs(r["card_checks"]["network_alone"]["identity_mean_px"] - IDENTITY_MEAN) < 0.02
+    gate = script_module("benchmarks/training/updater_gate/select_updater_gate.py", "select_updater_gate")
+    with pytest.raises(ValueError, match="no learned local update"):
+        gate.gated(doduo.load(bundled_weights(), refine=None), 0.5)
 
 
 def test_small_objects_runs(tmp_path):
