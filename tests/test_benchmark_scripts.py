@@ -429,6 +429,8 @@ def test_select_updater_gate_runs(tmp_path):
     gate = script_module("benchmarks/training/updater_gate/select_updater_gate.py", "select_updater_gate")
     with pytest.raises(ValueError, match="no learned local update"):
         gate.gated(doduo.load(bundled_weights(), refine=None), 0.5)
+    with pytest.raises(ValueError, match="a gate is a length"):
+        gate.gated(doduo.load(weights, refine=None), -0.5)
 
 
 def test_small_objects_runs(tmp_path):

@@ -27,6 +27,8 @@ def gated(model, gate: float):
     """``model`` with its updater's gate set (a ValueError if it has no updater)."""
     if model.net.updater is None:
         raise ValueError("these weights have no learned local update (model.updater: local) to gate")
+    if gate < 0:
+        raise ValueError(f"a gate is a length in cells, >= 0; got {gate}")
     model.net.updater.min_update = gate
     return model
 
