@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import operator
 import sys
 from pathlib import Path
 
@@ -32,31 +33,26 @@ def checks(model) -> dict:
             "motorcycle_160_epe_px": float(evaluate_motorcycle(model, (160, 240))["epe"])}
 
 
+# the bounds of tests/test_default_model.py: (model, figure, what it is, comparison, bound, unit)
+BOUNDS = (
+    ("network_alone", "identity_mean_px", "identical pair mean", "<", card.IDENTITY_MEAN_BOUND, " px"),
+    ("network_alone", "shift_within_1_worst", "8-px shift within 1 px", ">", card.SHIFT_WITHIN_1_BOUND, ""),
+    ("network_alone", "static_drift_max_px", "static drift", "<", card.STATIC_DRIFT_BOUND, " px"),
+    ("network_alone", "motorcycle_160_epe_px", "Motorcycle 160x240 EPE", "<", card.EPE_MOTORCYCLE_160_BOUND, " px"),
+    ("as_shipped", "identity_mean_px", "identical pair mean", "<", card.REFINED_IDENTITY_MEAN_BOUND, " px"),
+    ("as_shipped", "identity_within_1", "identical pair within 1 px", ">=", card.REFINED_IDENTITY_WITHIN_1_BOUND, ""),
+    ("as_shipped", "shift_within_1_worst", "8-px shift within 1 px", ">=", card.REFINED_SHIFT_WITHIN_1_BOUND, ""),
+    ("as_shipped", "static_drift_max_px", "static drift", "<", card.STATIC_DRIFT_BOUND, " px"),
+    ("as_shipped", "motorcycle_160_epe_px", "Motorcycle 160x240 EPE", "<", card.REFINED_EPE_MOTORCYCLE_160_BOUND, " px"),
+)
+PASSES = {"<": operator.lt, ">": operator.gt, ">=": operator.ge}
+
+
 def failures(figures: dict) -> list[str]:
     """The bounds of tests/test_default_model.py that ``figures`` (``{"network_alone": checks(..), "as_shipped":
     checks(..)}``) breaks, one line each; empty when the file passes them all."""
-    net, ship = figures["network_alone"], figures["as_shipped"]
-    bounds = [  # (figure, value, passes)
-        ("network alone: identical pair mean < %.2f px" % card.IDENTITY_MEAN_BOUND, net["identity_mean_px"],
-         net["identity_mean_px"] < card.IDENTITY_MEAN_BOUND),
-        ("network alone: 8-px shift within 1 px > %.2f" % card.SHIFT_WITHIN_1_BOUND, net["shift_within_1_worst"],
-         net["shift_within_1_worst"] > card.SHIFT_WITHIN_1_BOUND),
-        ("network alone: static drift < %.1f px" % card.STATIC_DRIFT_BOUND, net["static_drift_max_px"],
-         net["static_drift_max_px"] < card.STATIC_DRIFT_BOUND),
-        ("network alone: Motorcycle 160x240 EPE < %.2f px" % card.EPE_MOTORCYCLE_160_BOUND, net["motorcycle_160_epe_px"],
-         net["motorcycle_160_epe_px"] < card.EPE_MOTORCYCLE_160_BOUND),
-        ("as shipped: identical pair mean < %.2f px" % card.REFINED_IDENTITY_MEAN_BOUND, ship["identity_mean_px"],
-         ship["identity_mean_px"] < card.REFINED_IDENTITY_MEAN_BOUND),
-        ("as shipped: identical pair within 1 px >= %.2f" % card.REFINED_IDENTITY_WITHIN_1_BOUND,
-         ship["identity_within_1"], ship["identity_within_1"] >= card.REFINED_IDENTITY_WITHIN_1_BOUND),
-        ("as shipped: 8-px shift within 1 px >= %.2f" % card.REFINED_SHIFT_WITHIN_1_BOUND, ship["shift_within_1_worst"],
-         ship["shift_within_1_worst"] >= card.REFINED_SHIFT_WITHIN_1_BOUND),
-        ("as shipped: static drift < %.1f px" % card.STATIC_DRIFT_BOUND, ship["static_drift_max_px"],
-         ship["static_drift_max_px"] < card.STATIC_DRIFT_BOUND),
-        ("as shipped: Motorcycle 160x240 EPE < %.2f px" % card.REFINED_EPE_MOTORCYCLE_160_BOUND,
-         ship["motorcycle_160_epe_px"], ship["motorcycle_160_epe_px"] < card.REFINED_EPE_MOTORCYCLE_160_BOUND),
-    ]
-    return [f"{name} (measured {value:.3f})" for name, value, ok in bounds if not ok]
+    return [f"{model.replace('_', ' ')}: {what} {op} {bound:g}{unit} (measured {figures[model][key]:.3f})"
+            for model, key, what, op, bound, unit in BOUNDS if not PASSES[op](figures[model][key], bound)]
 
 
 def main() -> None:
