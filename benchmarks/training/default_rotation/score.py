@@ -38,6 +38,15 @@ def scores(model, sel: dict, rot: list, small: "list | None" = None) -> dict:
     return res
 
 
+def shipped_reference(path: str, size: tuple) -> dict:
+    """The shipped network's scores from an earlier scores JSON (``--reference``: same code, sets and host),
+    refused unless it was scored at ``size``."""
+    earlier = json.loads(Path(path).read_text())
+    if earlier["size"] != list(size):
+        raise SystemExit(f"--reference {path} was scored at {earlier['size']}, not {list(size)}")
+    return {**earlier["candidates"]["shipped"], "from": path}
+
+
 def small_objects_kept(candidate: dict, ref: dict, slack: float = SCORE_SLACK) -> bool:
     """The condition every rule has had since "A small-object set" (docs/training.md): as shipped, the small-object
     EPE may grow by at most ``slack`` (results scored without that set pass)."""
@@ -106,10 +115,7 @@ def main() -> None:
     small = None if args.no_small_objects else small_object_pairs(n=args.small_object_pairs)
     results = {}
     if args.reference:
-        earlier = json.loads(Path(args.reference).read_text())
-        if earlier["size"] != list(size):
-            raise SystemExit(f"--reference {args.reference} was scored at {earlier['size']}, not {list(size)}")
-        results["shipped"] = {**earlier["candidates"]["shipped"], "from": args.reference}
+        results["shipped"] = shipped_reference(args.reference, size)
     suffix = "" if seek is None else f" + mode seeking {seek[0]},{seek[1]}" + ("" if seek[2] == "window" else f" on the {seek[2]}")
     todo = [] if args.reference else [("shipped", str(bundled_weights()))]
     for name, path in [*todo, *((w + suffix, w) for w in args.weights)]:  # named by their paths

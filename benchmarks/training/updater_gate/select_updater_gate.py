@@ -19,8 +19,8 @@ sys.path[:0] = [str(HERE.parent), str(HERE.parent / "default_rotation")]
 import doduo  # noqa: E402
 from card_checks import checks, failures  # noqa: E402
 from doduo.loading import load_as_default  # noqa: E402
-from doduo.train.validate import selection_pairs, small_object_pairs  # noqa: E402
-from score import choose_network, rotated_pairs, scores  # noqa: E402
+from doduo.train.validate import SELECTION_SIZE, selection_pairs, small_object_pairs  # noqa: E402
+from score import choose_network, rotated_pairs, scores, shipped_reference  # noqa: E402
 
 
 def gated(model, gate: float):
@@ -42,12 +42,12 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=24, help="rotated selection pairs (the rule's: the default)")
     ap.add_argument("--selection-pairs", type=int, default=None, help="fewer for smoke runs")
     ap.add_argument("--small-object-pairs", type=int, default=24, help="the rule's: the default")
+    ap.add_argument("--size", type=int, nargs=2, default=list(SELECTION_SIZE), metavar=("H", "W"), help="the rule's: the default")
     args = ap.parse_args()
-    earlier = json.loads(Path(args.reference).read_text())
-    size = tuple(earlier["size"])
+    size = tuple(args.size)
+    results = {"shipped": shipped_reference(args.reference, size)}
     sel = selection_pairs(**({"n": args.selection_pairs} if args.selection_pairs else {}), size=size)
     rot, small = rotated_pairs(args.pairs, size), small_object_pairs(n=args.small_object_pairs)
-    results = {"shipped": {**earlier["candidates"]["shipped"], "from": args.reference}}
     for path in args.weights:
         shipped, alone = load_as_default(path), doduo.load(path)
         for gate in args.gates:
